@@ -1,0 +1,73 @@
+# SPDX-License-Identifier: BSD-3-Clause
+# Copyright the fgnav developers
+"""Entry point ``fgnav``: the root group, logging set-up and the error-to-exit-code mapping.
+
+Each command group lives in its own module and is registered in :data:`_COMMANDS`.
+Heavy modules (gtsam, rosbags ...) are imported inside command bodies so ``--help`` is fast.
+"""
+
+from __future__ import annotations
+
+import importlib
+import logging
+import sys
+from typing import Any
+
+import click
+
+from fgnav import __version__
+from fgnav.errors import FgnavError
+
+# (module, attribute) of every command or group attached to the root.
+_COMMANDS: list[tuple[str, str]] = [
+    ("fgnav.cli.rig", "rig"),
+]
+
+
+class FgnavGroup(click.Group):
+    """A group that turns expected errors into one line on stderr and a non-zero exit code."""
+
+    def invoke(self, ctx: click.Context) -> Any:
+        try:
+            return super().invoke(ctx)
+        except FgnavError as err:
+            _fail(str(err), 2)
+        except FileExistsError as err:
+            _fail(f"{err.filename or err}: exists; pass --overwrite to replace it", 2)
+        except (OSError, MemoryError) as err:
+            _fail(f"{getattr(err, 'filename', '') or ''}{': ' if getattr(err, 'filename', None) else ''}"
+                  f"{err.strerror if isinstance(err, OSError) and err.strerror else err}", 1)
+        except KeyboardInterrupt:
+            _fail("interrupted", 130)
+
+
+def _fail(msg: str, code: int) -> None:
+    click.echo(f"fgnav: error: {msg}", err=True)
+    sys.exit(code)
+
+
+@click.group(cls=FgnavGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="fgnav")
+@click.option("-v", "--verbose", count=True, help="More log output (-vv for debug).")
+@click.option("-q", "--quiet", is_flag=True, help="Only warnings and errors.")
+def cli(verbose: int, quiet: bool) -> None:
+    """fgnav: factor-graph post-processing of UAV flights (IMU, GNSS, laser, radar)."""
+    level = logging.WARNING if quiet else (logging.DEBUG if verbose > 1 else logging.INFO)
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr,
+                        force=True)
+    if verbose < 2:
+        # gtsam/matplotlib chatter is not useful at INFO
+        logging.getLogger("matplotlib").setLevel(logging.WARNING)
+
+
+for _mod, _attr in _COMMANDS:
+    cli.add_command(getattr(importlib.import_module(_mod), _attr))
+
+
+def main() -> None:
+    """Console-script entry point."""
+    cli()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,160 @@
+# SPDX-License-Identifier: BSD-3-Clause
+# Copyright the fgnav developers
+"""Frames, geodesy and attitude conventions, settled once.
+
+- Navigation frame ``enu``: a local East-North-Up tangent frame fixed to the Earth at a named
+  geodetic origin (default: the first GNSS fix). It rotates with the Earth, so gyros sense the
+  Earth rate :func:`earth_rate_enu` and accelerometers the Coriolis term.
+- Body frame ``body``: FLU (x forward, y left, z up), ROS REP-103.
+- Attitude ``enu_R_body`` maps body vectors into ENU. Euler angles are the intrinsic Z-Y-X
+  sequence (yaw, then pitch, then roll) of REP-103: ``enu_R_body = Rz(yaw) Ry(pitch) Rx(roll)``.
+  yaw = 0 points the nose East and grows counter-clockwise (towards North); pitch > 0 is
+  nose *down* (rotation about the left axis); roll > 0 rotates the left axis (y) towards up,
+  i.e. the right wing goes down.
+- NED/FRD data (PX4, ArduPilot, i2Nav sets) is converted at the importer edge with
+  :data:`ENU_R_NED` and :data:`FLU_R_FRD`.
+
+Gravity is WGS84 normal gravity (Somigliana with the free-air height term) at the origin and is
+taken as constant over the local frame; for flights within a few km this neglects the
+deflection of the plumb line across the frame (about 1.6e-4 rad per km).
+"""
+
+from __future__ import annotations
+
+import enum
+
+import numpy as np
+import pymap3d
+
+from fgnav._typing import Array3, FloatArray, Mat3, Vec3
+
+OMEGA_EARTH = 7.292115e-5
+"""WGS84 Earth rotation rate [rad/s]."""
+
+_WGS84_A = 6378137.0
+_WGS84_E2 = 6.69437999014e-3
+_GAMMA_E = 9.7803253359
+_K_SOMIGLIANA = 1.931852652458e-3
+
+
+class Frame(enum.Enum):
+    """Frame tokens used in names and docs."""
+
+    ECEF = "ecef"
+    ENU = "enu"
+    NED = "ned"
+    BODY = "body"
+    IMU = "imu"
+    ANT0 = "ant0"
+    LASER = "laser"
+    RADAR = "radar"
+
+
+ENU_R_NED: Mat3 = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+"""Maps NED coordinates into ENU (its own inverse)."""
+FLU_R_FRD: Mat3 = np.diag([1.0, -1.0, -1.0])
+"""Maps FRD body coordinates into FLU (its own inverse)."""
+
+
+def normal_gravity(lat: float, h: float) -> float:
+    """WGS84 normal gravity magnitude.
+
+    Args:
+        lat: geodetic latitude [rad].
+        h: ellipsoidal height [m].
+
+    Returns:
+        Gravity magnitude [m/s^2] (Somigliana, with the second-order free-air correction).
+    """
+    s2 = np.sin(lat) ** 2
+    g0 = _GAMMA_E * (1.0 + _K_SOMIGLIANA * s2) / np.sqrt(1.0 - _WGS84_E2 * s2)
+    return float(g0 * (1.0 - 2.0 * h / _WGS84_A * (1.0 + 0.00335281 - 2 * 0.00335281 * s2)
+                       + 3.0 * h**2 / _WGS84_A**2))
+
+
+def earth_rate_enu(lat: float) -> Vec3:
+    """Earth rotation rate expressed in the local ENU frame at latitude ``lat`` [rad] -> [rad/s]."""
+    return np.array([0.0, OMEGA_EARTH * np.cos(lat), OMEGA_EARTH * np.sin(lat)])
+
+
+def geodetic2enu(lat_deg: FloatArray, lon_deg: FloatArray, h: FloatArray,
+                 origin_deg: tuple[float, float, float]) -> Array3:
+    """Geodetic WGS84 (degrees, metres) to local ENU [m] at ``origin_deg`` (lat°, lon°, h m).
+
+    Returns:
+        (N, 3) east, north, up [m].
+    """
+    e, n, u = pymap3d.geodetic2enu(np.asarray(lat_deg, float), np.asarray(lon_deg, float),
+                                   np.asarray(h, float), *origin_deg)
+    return np.column_stack([np.atleast_1d(e), np.atleast_1d(n), np.atleast_1d(u)])
+
+
+def enu2geodetic(enu: Array3, origin_deg: tuple[float, float, float]) -> Array3:
+    """Local ENU (N, 3) [m] to geodetic (N, 3) lat [deg], lon [deg], h [m]."""
+    enu = np.atleast_2d(np.asarray(enu, float))
+    lat, lon, h = pymap3d.enu2geodetic(enu[:, 0], enu[:, 1], enu[:, 2], *origin_deg)
+    return np.column_stack([np.atleast_1d(lat), np.atleast_1d(lon), np.atleast_1d(h)])
+
+
+def rot_x(a: float) -> Mat3:
+    """Rotation about x by ``a`` [rad]."""
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[1.0, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def rot_y(a: float) -> Mat3:
+    """Rotation about y by ``a`` [rad]."""
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, 0, s], [0, 1.0, 0], [-s, 0, c]])
+
+
+def rot_z(a: float) -> Mat3:
+    """Rotation about z by ``a`` [rad]."""
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+
+
+def rpy2matrix(roll: float, pitch: float, yaw: float) -> Mat3:
+    """Z-Y-X Euler angles [rad] to ``enu_R_body = Rz(yaw) Ry(pitch) Rx(roll)``."""
+    return rot_z(yaw) @ rot_y(pitch) @ rot_x(roll)
+
+
+def matrix2rpy(R: FloatArray) -> FloatArray:
+    """``enu_R_body`` (3, 3) or (N, 3, 3) to Z-Y-X Euler angles (3,) or (N, 3) roll, pitch, yaw [rad]."""
+    R = np.asarray(R, float)
+    single = R.ndim == 2
+    R = R.reshape(-1, 3, 3)
+    roll = np.arctan2(R[:, 2, 1], R[:, 2, 2])
+    pitch = -np.arcsin(np.clip(R[:, 2, 0], -1.0, 1.0))
+    yaw = np.arctan2(R[:, 1, 0], R[:, 0, 0])
+    out = np.column_stack([roll, pitch, yaw])
+    return out[0] if single else out
+
+
+def rpy2matrices(rpy: Array3) -> FloatArray:
+    """(N, 3) roll, pitch, yaw [rad] to (N, 3, 3) ``enu_R_body`` (vectorized :func:`rpy2matrix`)."""
+    rpy = np.atleast_2d(rpy)
+    cr, sr = np.cos(rpy[:, 0]), np.sin(rpy[:, 0])
+    cp, sp = np.cos(rpy[:, 1]), np.sin(rpy[:, 1])
+    cy, sy = np.cos(rpy[:, 2]), np.sin(rpy[:, 2])
+    R = np.empty((len(rpy), 3, 3))
+    R[:, 0, 0] = cy * cp
+    R[:, 0, 1] = cy * sp * sr - sy * cr
+    R[:, 0, 2] = cy * sp * cr + sy * sr
+    R[:, 1, 0] = sy * cp
+    R[:, 1, 1] = sy * sp * sr + cy * cr
+    R[:, 1, 2] = sy * sp * cr - cy * sr
+    R[:, 2, 0] = -sp
+    R[:, 2, 1] = cp * sr
+    R[:, 2, 2] = cp * cr
+    return R
+
+
+def skew(v: Vec3) -> Mat3:
+    """Cross-product matrix: ``skew(a) @ b == cross(a, b)``."""
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def wrap_angle(a: FloatArray) -> FloatArray:
+    """Wrap angles [rad] to [-pi, pi)."""
+    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi

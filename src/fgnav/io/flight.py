@@ -1,0 +1,212 @@
+# SPDX-License-Identifier: BSD-3-Clause
+# Copyright the fgnav developers
+"""The normalized flight: what every importer produces and every solver takes.
+
+The CSV contract (``docs/formats.md``): a folder with ``imu.csv`` (required), ``gnss.csv``,
+``laser.csv`` and ``radar.csv`` (optional), sharing one time base in seconds.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from fgnav.errors import FlightFormatError
+
+logger = logging.getLogger(__name__)
+
+IMU_COLUMNS = ("t", "ax", "ay", "az", "wx", "wy", "wz")
+GNSS_COLUMNS = ("t", "lat", "lon", "h")
+GNSS_OPTIONAL = ("ve", "vn", "vu", "std_e", "std_n", "std_u", "std_ve", "std_vn", "std_vu")
+TRACK_COLUMNS = ("t", "range", "azimuth", "elevation")
+STREAMS = ("imu", "gnss", "laser", "radar")
+REQUIRED = {"imu": IMU_COLUMNS, "gnss": GNSS_COLUMNS, "laser": TRACK_COLUMNS, "radar": TRACK_COLUMNS}
+
+
+def _check_stream(name: str, df: pd.DataFrame, source: str) -> pd.DataFrame:
+    missing = [c for c in REQUIRED[name] if c not in df.columns]
+    if missing:
+        raise FlightFormatError(f"{source}: missing column(s) {missing}; expected at least "
+                                f"{list(REQUIRED[name])}, found {list(df.columns)}")
+    numeric = [c for c in df.columns if c in REQUIRED[name] or c in GNSS_OPTIONAL]
+    for c in numeric:
+        if not pd.api.types.is_numeric_dtype(df[c]):
+            conv = pd.to_numeric(df[c], errors="coerce")
+            bad = np.flatnonzero(conv.isna() & df[c].notna())
+            if len(bad):
+                row = int(bad[0])
+                raise FlightFormatError(f"{source}: row {row + 2} column {c!r}: expected a number, "
+                                        f"found {df[c].iloc[row]!r}")
+            df = df.assign(**{c: conv})
+    req = df[list(REQUIRED[name])].to_numpy(float)
+    finite = np.isfinite(req).all(axis=1)
+    if not finite.all():
+        row = int(np.flatnonzero(~finite)[0])
+        col = REQUIRED[name][int(np.flatnonzero(~np.isfinite(req[row]))[0])]
+        raise FlightFormatError(f"{source}: row {row + 2} column {col!r}: expected a finite number, "
+                                f"found {req[row, REQUIRED[name].index(col)]}")
+    t = df["t"].to_numpy(float)
+    if len(t) > 1:
+        dt = np.diff(t)
+        if np.any(dt <= 0):
+            row = int(np.flatnonzero(dt <= 0)[0]) + 1
+            raise FlightFormatError(f"{source}: row {row + 2}: time {t[row]!r} is not after the previous "
+                                    f"row's {t[row - 1]!r}; stamps must increase strictly")
+    if name == "gnss":
+        lat, lon = df["lat"].to_numpy(), df["lon"].to_numpy()
+        bad = np.flatnonzero((np.abs(lat) > 90) | (np.abs(lon) > 360))
+        if len(bad):
+            raise FlightFormatError(f"{source}: row {bad[0] + 2}: lat/lon {lat[bad[0]]}, {lon[bad[0]]} "
+                                    f"are not WGS84 degrees")
+    if name in ("laser", "radar"):
+        rng = df["range"].to_numpy()
+        bad = np.flatnonzero(rng <= 0)
+        if len(bad):
+            raise FlightFormatError(f"{source}: row {bad[0] + 2}: range {rng[bad[0]]} must be positive")
+    return df.reset_index(drop=True)
+
+
+@dataclass(frozen=True)
+class Flight:
+    """One recorded flight, normalized to the CSV contract.
+
+    Attributes:
+        imu: columns ``t, ax, ay, az, wx, wy, wz``: time [s], raw specific force [m/s^2] and raw
+            angular rate [rad/s] in the IMU's axes (the rig's mounting and intrinsics still apply).
+        gnss: ``t, lat, lon, h`` [s, deg, deg, m] plus optional ``ve, vn, vu`` [m/s] and
+            ``std_*`` 1-sigma columns, or None.
+        laser: ``t, range, azimuth, elevation`` [s, m, rad, rad] (optional ``station``), or None.
+        radar: as ``laser``, or None.
+        meta: provenance (source, time base, conversions applied ...), kept verbatim.
+    """
+
+    imu: pd.DataFrame
+    gnss: pd.DataFrame | None = None
+    laser: pd.DataFrame | None = None
+    radar: pd.DataFrame | None = None
+    meta: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name in STREAMS:
+            df = getattr(self, name)
+            if df is None:
+                if name == "imu":
+                    raise FlightFormatError("a flight needs an IMU stream")
+                continue
+            if not isinstance(df, pd.DataFrame):
+                raise FlightFormatError(f"Flight.{name}: expected a pandas DataFrame")
+            if name == "imu" and len(df) < 2:
+                raise FlightFormatError(f"{self.meta.get('source', 'flight')}: the IMU stream has "
+                                        f"{len(df)} sample(s); at least 2 are needed")
+            object.__setattr__(self, name, _check_stream(name, df, f"{self.meta.get('source', 'flight')}"
+                                                         f"/{name}"))
+
+    @property
+    def t_span(self) -> tuple[float, float]:
+        """First and last IMU time [s]."""
+        t = self.imu["t"].to_numpy()
+        return float(t[0]), float(t[-1])
+
+    def streams(self) -> dict[str, pd.DataFrame]:
+        """The streams present, by name."""
+        return {n: getattr(self, n) for n in STREAMS if getattr(self, n) is not None}
+
+
+def read_flight_csv(folder: str | Path) -> Flight:
+    """Read a flight folder of CSV files (the CSV contract).
+
+    Args:
+        folder: directory holding ``imu.csv`` and optionally ``gnss.csv``, ``laser.csv``, ``radar.csv``.
+
+    Raises:
+        FlightFormatError: one line naming the file, row and what was expected.
+    """
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise FlightFormatError(f"{folder}: not a flight folder (expected a directory with imu.csv)")
+    if not (folder / "imu.csv").exists():
+        raise FlightFormatError(f"{folder}: no imu.csv (a flight folder needs at least imu.csv)")
+    frames: dict[str, pd.DataFrame | None] = {}
+    for name in STREAMS:
+        p = folder / f"{name}.csv"
+        if not p.exists():
+            frames[name] = None
+            continue
+        try:
+            df = pd.read_csv(p, comment="#", skipinitialspace=True)
+        except pd.errors.EmptyDataError as err:
+            raise FlightFormatError(f"{p}: empty file; expected a header row {list(REQUIRED[name])}") from err
+        except (pd.errors.ParserError, UnicodeDecodeError) as err:
+            raise FlightFormatError(f"{p}: not a readable CSV file: {str(err).splitlines()[0]}") from err
+        df.columns = [str(c).strip() for c in df.columns]
+        frames[name] = _check_stream(name, df, str(p))
+    meta: dict[str, Any] = {"source": str(folder), "format": "csv"}
+    yml = folder / "flight.yaml"
+    if yml.exists():
+        import yaml
+
+        try:
+            extra = yaml.safe_load(yml.read_text(encoding="utf-8")) or {}
+        except yaml.YAMLError as err:
+            raise FlightFormatError(f"{yml}: not valid YAML: {str(err).splitlines()[0]}") from err
+        if isinstance(extra, dict):
+            meta = {**extra, **meta}
+    assert frames["imu"] is not None
+    return Flight(imu=frames["imu"], gnss=frames["gnss"], laser=frames["laser"], radar=frames["radar"],
+                  meta=meta)
+
+
+def write_flight_csv(flight: Flight, folder: str | Path, *, overwrite: bool = False) -> Path:
+    """Write ``flight`` as a CSV-contract folder (each file written atomically).
+
+    Raises:
+        FileExistsError: if ``folder/imu.csv`` exists and ``overwrite`` is False.
+    """
+    from fgnav.io.atomic import atomic_open
+
+    folder = Path(folder)
+    if (folder / "imu.csv").exists() and not overwrite:
+        raise FileExistsError(folder / "imu.csv")
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, df in flight.streams().items():
+        with atomic_open(folder / f"{name}.csv", "w", newline="") as fh:
+            df.to_csv(fh, index=False, float_format="%.10g" if name != "gnss" else "%.12g")
+    if flight.meta:
+        import yaml
+
+        from fgnav.io.atomic import atomic_write_text
+
+        atomic_write_text(folder / "flight.yaml", yaml.safe_dump(_plain(dict(flight.meta)), sort_keys=False))
+    return folder
+
+
+def _plain(obj: Any) -> Any:
+    if isinstance(obj, Mapping):
+        return {str(k): _plain(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_plain(v) for v in obj]
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj
+
+
+def load_flight(source: str | Path) -> Flight:
+    """Load a flight from a CSV folder or any log the importers read.
+
+    Args:
+        source: a flight folder, or a log file (dispatched by :mod:`fgnav.io.readers`).
+    """
+    source = Path(source)
+    if source.is_dir() and (source / "imu.csv").exists():
+        return read_flight_csv(source)
+    from fgnav.io import readers
+
+    return readers.read_log(source)
