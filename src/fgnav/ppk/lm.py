@@ -1,0 +1,162 @@
+# SPDX-License-Identifier: BSD-3-Clause
+# Copyright the fgnav developers
+"""Levenberg-Marquardt on a gtsam graph, with the damping loop in Python.
+
+gtsam's C++ optimizer copies all values into every Python ``CustomFactor`` callback, which
+costs tens of seconds per iteration on a flight. Here the graph is linearized once per
+iteration (``graph.linearize``), damped with ``sqrt(lambda) I`` priors on every variable (as
+gtsam's ``LevenbergMarquardtOptimizer`` does), and solved by gtsam's multifrontal Cholesky
+with a COLAMD ordering computed once.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import gtsam
+import numpy as np
+
+logger = logging.getLogger(__name__)
+
+
+class LinearizableBlock(Protocol):
+    """Factors evaluated outside gtsam's nonlinear graph (see :mod:`fgnav.ppk.factors.vectorized`)."""
+
+    def error(self, values: gtsam.Values) -> float:
+        """Cost (gtsam's convention: 0.5 * squared whitened norm, robustified)."""
+        ...
+
+    def linearize(self, values: gtsam.Values) -> list[gtsam.JacobianFactor]:
+        """Whitened linear factors at ``values``."""
+        ...
+
+
+def total_error(graph: gtsam.NonlinearFactorGraph, blocks: Sequence[LinearizableBlock], values: gtsam.Values
+                ) -> float:
+    """Cost of the graph plus the blocks."""
+    return float(graph.error(values)) + sum(b.error(values) for b in blocks)
+
+
+def linearize(graph: gtsam.NonlinearFactorGraph, blocks: Sequence[LinearizableBlock], values: gtsam.Values
+              ) -> gtsam.GaussianFactorGraph:
+    """Linearization of the graph plus the blocks."""
+    gfg = graph.linearize(values)
+    for b in blocks:
+        for f in b.linearize(values):
+            gfg.push_back(f)
+    return gfg
+
+
+@dataclass(frozen=True)
+class LmParams:
+    """Optimizer parameters.
+
+    Attributes:
+        max_iterations: outer iterations.
+        relative_tolerance: stop when the cost falls by less than this fraction.
+        lambda_initial: initial damping.
+        lambda_max: give up increasing the damping past this.
+    """
+
+    max_iterations: int = 30
+    relative_tolerance: float = 1e-5
+    lambda_initial: float = 1e-4
+    lambda_max: float = 1e8
+
+
+@dataclass(frozen=True)
+class LmResult:
+    """Outcome of an optimization.
+
+    Attributes:
+        values: the optimized values.
+        iterations: accepted iterations.
+        initial_error: cost at the start.
+        final_error: cost at the end (gtsam's 0.5 * sum of squared whitened errors, robust).
+        converged: whether the relative tolerance was reached.
+        seconds: wall time [s].
+        history: cost after each accepted step.
+    """
+
+    values: gtsam.Values
+    iterations: int
+    initial_error: float
+    final_error: float
+    converged: bool
+    seconds: float
+    history: tuple[float, ...] = field(default=())
+
+
+def optimize(graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, params: LmParams | None = None,
+             ordering: gtsam.Ordering | None = None, blocks: Sequence[LinearizableBlock] = ()) -> LmResult:
+    """Minimize the cost of ``graph`` and ``blocks`` from ``values``.
+
+    Args:
+        graph: the factor graph.
+        values: the initial estimate (not modified).
+        params: optimizer parameters.
+        ordering: elimination ordering; default COLAMD of ``graph`` (the blocks must not add
+            connections between variables that ``graph`` does not already connect).
+        blocks: vectorized factor blocks.
+    """
+    p = params or LmParams()
+    t0 = time.perf_counter()
+    if ordering is None:
+        ordering = gtsam.Ordering.ColamdNonlinearFactorGraph(graph)
+    keys = list(values.keys())
+    zero = values.zeroVectors()
+    dim_of = {k: zero.at(k).shape[0] for k in keys}
+    current = gtsam.Values(values)
+    err = total_error(graph, blocks, current)
+    e0 = err
+    lam = p.lambda_initial
+    history = []
+    converged = False
+    it = 0
+    eyes = {d: np.eye(d) for d in set(dim_of.values())}
+    zeros = {d: np.zeros(d) for d in set(dim_of.values())}
+    unit = {d: gtsam.noiseModel.Unit.Create(d) for d in set(dim_of.values())}
+    damping_cache: dict[float, list[gtsam.JacobianFactor]] = {}
+
+    def damping(lam: float) -> list[gtsam.JacobianFactor]:
+        # lambda moves in powers of ten: build each set of damping priors once
+        key = round(math.log10(lam), 6)
+        if key not in damping_cache:
+            s = math.sqrt(lam)
+            damping_cache[key] = [gtsam.JacobianFactor(k, eyes[dim_of[k]] * s, zeros[dim_of[k]], unit[dim_of[k]])
+                                  for k in keys]
+        return damping_cache[key]
+
+    for it in range(1, p.max_iterations + 1):
+        gfg = linearize(graph, blocks, current)
+        accepted = False
+        while lam <= p.lambda_max:
+            damped = gfg.clone()
+            for f in damping(lam):
+                damped.push_back(f)
+            delta = damped.optimize(ordering)
+            trial = current.retract(delta)
+            new_err = total_error(graph, blocks, trial)
+            if np.isfinite(new_err) and new_err <= err:
+                accepted = True
+                break
+            lam *= 10.0
+        if not accepted:
+            logger.debug("LM: damping reached %g without decrease; stopping", lam)
+            converged = True
+            break
+        rel = (err - new_err) / max(err, 1e-300)
+        current, err = trial, new_err
+        history.append(err)
+        lam = max(lam / 10.0, 1e-12)
+        logger.debug("LM iteration %d: error %.6g (rel decrease %.2e, lambda %.1e)", it, err, rel, lam)
+        if rel < p.relative_tolerance:
+            converged = True
+            break
+    return LmResult(values=current, iterations=it, initial_error=e0, final_error=err, converged=converged,
+                    seconds=time.perf_counter() - t0, history=tuple(history))

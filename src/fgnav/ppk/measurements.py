@@ -1,0 +1,175 @@
+# SPDX-License-Identifier: BSD-3-Clause
+# Copyright the fgnav developers
+"""Aiding measurements of a flight, in the ENU frame with the rig applied.
+
+Both the EKF and the factor graphs take their measurements from :func:`collect`, so they see
+the same data, the same sigmas and the same calibrations.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fgnav._typing import Array3, FloatArray
+from fgnav.errors import SolverError
+from fgnav.frames import geodetic2enu
+from fgnav.io.flight import Flight
+from fgnav.ppk.models.ground import GroundAerModel
+from fgnav.rig import Rig, StationKind
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class GnssData:
+    """GNSS fixes in ENU.
+
+    Attributes:
+        t_s: (N,) epochs (rig time offset applied) [s].
+        enu_p: (N, 3) antenna position [m].
+        sigma_p: (N, 3) 1-sigma used by the solvers (white + the correlated-error rule) [m].
+        enu_v: (N, 3) antenna velocity [m/s] or None.
+        sigma_v: (N, 3) [m/s] or None.
+    """
+
+    t_s: FloatArray
+    enu_p: Array3
+    sigma_p: Array3
+    enu_v: Array3 | None
+    sigma_v: Array3 | None
+
+
+@dataclass(frozen=True)
+class TrackData:
+    """Range/azimuth/elevation of one station, calibrated.
+
+    Attributes:
+        model: the station's measurement model.
+        t_s: (N,) epochs [s].
+        z: (N, 3) corrected range [m], azimuth [rad], elevation [rad].
+        sigma: (N, 3) range-dependent 1-sigma (eq. 6).
+        kind: laser or radar.
+    """
+
+    model: GroundAerModel
+    t_s: FloatArray
+    z: Array3
+    sigma: Array3
+    kind: StationKind
+
+
+@dataclass(frozen=True)
+class Measurements:
+    """Everything that aids the IMU.
+
+    Attributes:
+        origin: the ENU origin used (lat [deg], lon [deg], h [m]).
+        gnss: GNSS data or None.
+        tracks: one entry per station with data.
+        notes: what was decided while collecting (for the trajectory's provenance).
+    """
+
+    origin: tuple[float, float, float]
+    gnss: GnssData | None
+    tracks: tuple[TrackData, ...]
+    notes: tuple[str, ...] = field(default=())
+
+    def aiding_times(self) -> FloatArray:
+        """Sorted unique epochs of every aiding measurement [s]."""
+        ts = [self.gnss.t_s] if self.gnss is not None else []
+        ts += [tr.t_s for tr in self.tracks]
+        return np.unique(np.concatenate(ts)) if ts else np.zeros(0)
+
+
+def correlated_inflation(sigma_white: FloatArray, sigma_corr: FloatArray, tau_s: float, dt_s: float
+                         ) -> FloatArray:
+    """1-sigma to use for a Gauss-Markov-correlated error when it is treated as white.
+
+    A first-order Gauss-Markov error of 1-sigma ``sigma_corr`` and correlation time ``tau_s``,
+    sampled every ``dt_s``, has the same long-run averaging power as white noise of variance
+    ``sigma_corr^2 (1 + phi) / (1 - phi)`` with ``phi = exp(-dt/tau)`` (the sum of its
+    autocorrelation). The rule returns ``sqrt(sigma_white^2 + that)``, so that sigmas derived from
+    many epochs stay honest.
+    """
+    sigma_white = np.asarray(sigma_white, float)
+    if tau_s <= 0 or not np.any(np.asarray(sigma_corr) > 0):
+        return sigma_white
+    phi = math.exp(-dt_s / tau_s)
+    return np.sqrt(sigma_white**2 + np.asarray(sigma_corr, float) ** 2 * (1 + phi) / (1 - phi))
+
+
+def collect(flight: Flight, rig: Rig) -> Measurements:
+    """Convert the flight's aiding streams into ENU measurements with calibrated channels.
+
+    Raises:
+        SolverError: if no ENU origin can be set (no rig origin and no GNSS).
+    """
+    notes: list[str] = []
+    g = flight.gnss
+    if rig.origin is not None:
+        origin = rig.origin
+    elif g is not None and len(g):
+        origin = (float(g["lat"].iloc[0]), float(g["lon"].iloc[0]), float(g["h"].iloc[0]))
+        notes.append("origin: first GNSS fix")
+    else:
+        raise SolverError("no ENU origin: the rig has no origin and the flight has no GNSS")
+    gnss = None
+    if g is not None and len(g):
+        cfg = rig.gnss
+        t = g["t"].to_numpy(float) + cfg.time_offset_s
+        enu = geodetic2enu(g["lat"].to_numpy(), g["lon"].to_numpy(), g["h"].to_numpy(), origin)
+        sig_w = np.tile(np.array(cfg.sigma_pos), (len(g), 1))
+        std_cols = ["std_e", "std_n", "std_u"]
+        if all(c in g.columns for c in std_cols):
+            s = g[std_cols].to_numpy(float)
+            ok = np.isfinite(s) & (s > 0)
+            sig_w = np.where(ok, s, sig_w)
+        dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
+        sig_p = correlated_inflation(sig_w, np.array(cfg.sigma_pos_correlated), cfg.correlation_time_s, dt)
+        if cfg.correlation_time_s > 0 and any(cfg.sigma_pos_correlated):
+            notes.append(f"gnss: correlated error ({list(cfg.sigma_pos_correlated)} m, tau "
+                         f"{cfg.correlation_time_s} s) folded into the sigma by the averaging rule")
+        vel = sv = None
+        if cfg.use_velocity and all(c in g.columns for c in ("ve", "vn", "vu")):
+            v = g[["ve", "vn", "vu"]].to_numpy(float)
+            if np.isfinite(v).all():
+                vel = v
+                sv = np.tile(np.array(cfg.sigma_vel), (len(g), 1))
+                vcols = ["std_ve", "std_vn", "std_vu"]
+                if all(c in g.columns for c in vcols):
+                    s = g[vcols].to_numpy(float)
+                    sv = np.where(np.isfinite(s) & (s > 0), s, sv)
+            else:
+                notes.append("gnss: velocity columns contain NaN; velocities not used")
+        gnss = GnssData(t_s=t, enu_p=enu, sigma_p=sig_p, enu_v=vel, sigma_v=sv)
+    tracks: list[TrackData] = []
+    for kind, df in ((StationKind.LASER, flight.laser), (StationKind.RADAR, flight.radar)):
+        if df is None or not len(df):
+            continue
+        stations = rig.stations_of(kind)
+        if not stations:
+            notes.append(f"{kind.value}: {len(df)} measurements but no {kind.value} station in the rig; ignored")
+            logger.warning("%s: %d measurements but no %s station in the rig; ignored", kind.value, len(df),
+                           kind.value)
+            continue
+        if "station" in df.columns:
+            ids = df["station"].astype(str).to_numpy()
+        elif len(stations) == 1:
+            ids = np.full(len(df), stations[0].id)
+        else:
+            raise SolverError(f"{kind.value}: the rig has {len(stations)} {kind.value} stations but the "
+                              f"flight's {kind.value} data has no 'station' column")
+        for sid in np.unique(ids):
+            st = rig.station(str(sid))
+            if st.kind is not kind:
+                raise SolverError(f"{kind.value} data names station {sid!r}, which the rig lists as {st.kind.value}")
+            sel = ids == sid
+            model = GroundAerModel.from_station(st, origin)
+            z = model.correct(df.loc[sel, ["range", "azimuth", "elevation"]].to_numpy(float))
+            tracks.append(TrackData(model=model, t_s=df.loc[sel, "t"].to_numpy(float) + st.time_offset_s, z=z,
+                                    sigma=model.sigmas(z[:, 0]), kind=kind))
+    return Measurements(origin=origin, gnss=gnss, tracks=tuple(tracks), notes=tuple(notes))

@@ -1,0 +1,358 @@
+# SPDX-License-Identifier: BSD-3-Clause
+# Copyright the fgnav developers
+"""The reference paper's simulated flight (section 4, Table 3) and its sensors.
+
+Scenario: a UAV rests 30 s on the ground (for levelling), takes off, accelerates, flies a
+racetrack pattern with left and right turns, speed changes, climbs and descents, and finally
+decelerates and descends. Sensors:
+
+- IMU at 100 Hz: Table 3 residual errors (gyro constant bias 5 deg/h and ARW 0.05 deg/sqrt(h);
+  accelerometer constant bias 50 ug and random noise 5 m/s/sqrt(h)); the raw output also
+  carries the deterministic intrinsics of Tables 1-2 (eq. 1-2, biases in m/s^2 and deg/s), which
+  the rig file records. Gyros sense the Earth rate, accelerometers the Coriolis term.
+- GNSS at 1 Hz: position error [3, 3, 5] m (1-sigma in total), of which a first-order
+  Gauss-Markov component with 30 s correlation time carries half of the standard deviation per
+  axis ([1.5, 1.5, 2.5] m) and white noise the rest; velocity 0.1 m/s white. Antenna on a lever
+  arm.
+- Laser ranging-and-angle station at 5 Hz: range 0.5 m; the paper gives no angle accuracy, we
+  use 0.05 deg for the gimbal encoder. Radar at 2 Hz: range 1 m, angles 0.3 deg (also our
+  choice). Both stations within ~1.5 km of the flight; no measurement below 3 deg elevation or
+  beyond the station's maximum range. Both carry channel biases/scales that the rig records.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from fgnav._typing import Array3, FloatArray
+from fgnav.frames import earth_rate_enu, enu2geodetic, matrix2rpy, normal_gravity
+from fgnav.io.flight import Flight, write_flight_csv
+from fgnav.io.trajectory import Trajectory, write_trajectory
+from fgnav.rig import (
+    DEG,
+    AxisIntrinsics,
+    Channel,
+    GnssConfig,
+    ImuConfig,
+    Rig,
+    Station,
+    StationKind,
+    save_rig,
+)
+from fgnav.sim.trajectory import Segment, coordinated_attitude, design_path, imu_from_attitude_velocity
+
+logger = logging.getLogger(__name__)
+
+UG = 9.80665e-6  # one micro-g [m/s^2]
+
+TABLE1_ACCEL = AxisIntrinsics(misalignment=(0.02, 0.01, 0.01), scale=(0.99, 1.01, 0.98),
+                              bias=(0.51, 0.65, 0.82))
+"""Paper Table 1: accelerometer S_yx, S_zx, S_zy; K; b [m/s^2]."""
+TABLE2_GYRO = AxisIntrinsics(misalignment=(0.02, 0.01, 0.02), scale=(0.99, 1.00, 0.98),
+                             bias=(-1.51 * DEG, 1.52 * DEG, 1.01 * DEG))
+"""Paper Table 2: gyroscope S, K; b (deg/s, stored in rad/s)."""
+
+
+@dataclass(frozen=True)
+class PaperScenario:
+    """Options of the paper flight simulation (all defaults reproduce the documented run).
+
+    Attributes:
+        seed: random seed of every noise draw.
+        duration_s: flight length [s] (>= 120).
+        imu_rate_hz: IMU rate [Hz].
+        origin: ENU origin (lat [deg], lon [deg], h [m]).
+        gnss_outages: (start [s], length [s]) windows without GNSS.
+        gnss_gross_errors: number of GNSS epochs given a 15-40 m gross error.
+        track_gross_errors: fraction of laser/radar epochs replaced by false returns.
+        track_occlusions: (start [s], length [s]) windows without laser and radar data.
+        laser: whether the laser station is simulated.
+        radar: whether the radar station is simulated.
+        gnss_lever_arm: ``body_p_ant0`` [m].
+        correlated_fraction: share of the GNSS position standard deviation carried by the
+            Gauss-Markov component.
+        correlation_time_s: its correlation time [s].
+    """
+
+    seed: int = 2024
+    duration_s: float = 600.0
+    imu_rate_hz: float = 100.0
+    origin: tuple[float, float, float] = (43.85, 125.30, 220.0)
+    gnss_outages: tuple[tuple[float, float], ...] = ()
+    gnss_gross_errors: int = 0
+    track_gross_errors: float = 0.0
+    track_occlusions: tuple[tuple[float, float], ...] = ()
+    laser: bool = True
+    radar: bool = True
+    gnss_lever_arm: tuple[float, float, float] = (0.25, -0.10, 0.40)
+    correlated_fraction: float = 0.5
+    correlation_time_s: float = 30.0
+    gnss_sigma_pos: tuple[float, float, float] = (3.0, 3.0, 5.0)
+    gnss_sigma_vel: float = 0.1
+    gyro_bias_deg_h: float = 5.0
+    gyro_arw_deg_rth: float = 0.05
+    accel_bias_ug: float = 50.0
+    accel_vrw_m_s_rth: float = 5.0
+    laser_sigma_range_m: float = 0.5
+    laser_sigma_angle_deg: float = 0.05
+    radar_sigma_range_m: float = 1.0
+    radar_sigma_angle_deg: float = 0.3
+    extra_stations: tuple[Station, ...] = field(default=())
+
+
+@dataclass(frozen=True)
+class SimulatedFlight:
+    """A simulated flight with its rig and truth.
+
+    Attributes:
+        flight: the sensor data (raw IMU, GNSS, laser, radar).
+        rig: the rig a user would have (calibrated intrinsics, noise model, stations).
+        truth: the true IMU trajectory at every IMU epoch.
+        scenario: the options used.
+        info: side facts (true residual biases, outage windows ...).
+    """
+
+    flight: Flight
+    rig: Rig
+    truth: Trajectory
+    scenario: PaperScenario
+    info: dict[str, object]
+
+
+def paper_segments(duration_s: float) -> list[Segment]:
+    """The command profile: rest, take-off, racetrack loops, final deceleration and descent."""
+    if duration_s < 120:
+        raise ValueError(f"duration_s must be at least 120 s, got {duration_s}")
+    turn = 6.0 * DEG
+    head = [Segment(30.0), Segment(12.0, accel=1.5), Segment(25.0, climb_rate=3.0)]
+    loop = [
+        Segment(10.0, accel=0.5, climb_rate=1.0), Segment(5.0),
+        Segment(30.0, turn_rate=turn, climb_rate=1.5),            # 180 deg left, climbing
+        Segment(10.0, accel=-0.7),
+        Segment(15.0, turn_rate=-turn), Segment(15.0, turn_rate=turn),  # S-turn
+        Segment(30.0, turn_rate=turn, climb_rate=-1.5),           # 180 deg left, descending
+        Segment(8.0, accel=0.25), Segment(4.0, climb_rate=-1.0),
+        Segment(12.0, turn_rate=-turn * 0.75), Segment(12.0, turn_rate=turn * 0.75),
+    ]
+    tail = [Segment(15.0, accel=-0.8, climb_rate=-2.0), Segment(20.0, climb_rate=-2.0)]
+    segs = list(head)
+    t_head = sum(s.duration_s for s in head)
+    t_tail = sum(s.duration_s for s in tail)
+    t = t_head
+    i = 0
+    while t + loop[i % len(loop)].duration_s <= duration_s - t_tail:
+        segs.append(loop[i % len(loop)])
+        t += loop[i % len(loop)].duration_s
+        i += 1
+    if duration_s - t_tail - t > 1e-9:
+        segs.append(Segment(duration_s - t_tail - t))
+    return segs + tail
+
+
+def _gauss_markov(rng: np.random.Generator, n: int, dt: float, tau: float, sigma: FloatArray) -> Array3:
+    """(n, 3) stationary first-order Gauss-Markov sequence with 1-sigma ``sigma`` (3,)."""
+    out = np.zeros((n, 3))
+    if tau <= 0 or not np.any(sigma > 0):
+        return out
+    phi = math.exp(-dt / tau)
+    q = np.sqrt(1 - phi**2) * sigma
+    out[0] = rng.normal(0, 1, 3) * sigma
+    w = rng.normal(0, 1, (n, 3)) * q
+    for k in range(1, n):
+        out[k] = phi * out[k - 1] + w[k]
+    return out
+
+
+def _in_windows(t: FloatArray, windows: tuple[tuple[float, float], ...]) -> FloatArray:
+    mask = np.zeros(len(t), bool)
+    for start, length in windows:
+        mask |= (t >= start) & (t < start + length)
+    return mask
+
+
+def _aer(enu_p_target: Array3, station: Station, origin: tuple[float, float, float]) -> Array3:
+    d = (enu_p_target - station.enu_p_station(origin)) @ station.R  # station-frame coordinates
+    rng = np.linalg.norm(d, axis=1)
+    az = np.arctan2(d[:, 0], d[:, 1])
+    el = np.arctan2(d[:, 2], np.hypot(d[:, 0], d[:, 1]))
+    return np.column_stack([rng, az, el])
+
+
+def _default_stations(sc: PaperScenario) -> tuple[Station, ...]:
+    stations = []
+    if sc.laser:
+        stations.append(Station(
+            id="laser1", kind=StationKind.LASER, position_enu=(650.0, 600.0, 3.0),
+            enu_R_station=tuple(map(tuple, _rot_deg(0.3, -0.2, 12.0))),
+            body_p_target=(0.0, 0.0, -0.15),
+            range=Channel(scale=1.002, bias=0.35, sigma_poly=(sc.laser_sigma_range_m, 0.0, 0.0)),
+            azimuth=Channel(scale=1.0005, bias=0.03 * DEG, sigma_poly=(sc.laser_sigma_angle_deg * DEG, 0, 0)),
+            elevation=Channel(scale=0.9995, bias=-0.02 * DEG,
+                              sigma_poly=(sc.laser_sigma_angle_deg * DEG, 0, 0))))
+    if sc.radar:
+        stations.append(Station(
+            id="radar1", kind=StationKind.RADAR, position_enu=(350.0, 1150.0, 5.0),
+            enu_R_station=tuple(map(tuple, _rot_deg(0.0, 0.0, -35.0))),
+            body_p_target=(0.05, 0.0, 0.10),
+            range=Channel(scale=1.0, bias=-1.2, sigma_poly=(sc.radar_sigma_range_m, 0.0, 0.0)),
+            azimuth=Channel(scale=1.0, bias=0.15 * DEG, sigma_poly=(sc.radar_sigma_angle_deg * DEG, 0, 0)),
+            elevation=Channel(scale=1.0, bias=-0.1 * DEG, sigma_poly=(sc.radar_sigma_angle_deg * DEG, 0, 0))))
+    return tuple(stations) + tuple(sc.extra_stations)
+
+
+def _rot_deg(r: float, p: float, y: float) -> FloatArray:
+    from fgnav.frames import rpy2matrix
+
+    return rpy2matrix(r * DEG, p * DEG, y * DEG)
+
+
+def simulate_paper_flight(scenario: PaperScenario | None = None) -> SimulatedFlight:
+    """Simulate the paper's flight and its sensors.
+
+    Args:
+        scenario: options; None for the documented default (seed 2024, 600 s).
+
+    Returns:
+        The flight, the matching rig, the truth and side information.
+    """
+    sc = scenario or PaperScenario()
+    rng = np.random.default_rng(sc.seed)
+    lat0 = sc.origin[0] * DEG
+    g = normal_gravity(lat0, sc.origin[2])
+    w_ie = earth_rate_enu(lat0)
+    dt = 1.0 / sc.imu_rate_hz
+    segs = paper_segments(sc.duration_s)
+    t, _, v = design_path(segs, dt_s=dt, start_enu=np.array([-300.0, -200.0, 2.0]),
+                          start_heading=20.0 * DEG)
+    a = np.gradient(v, t, axis=0)
+    R = coordinated_attitude(v, a, g, 20.0 * DEG)
+    truth = imu_from_attitude_velocity(t, np.array([-300.0, -200.0, 2.0]), v, R, g, w_ie)
+    n = len(t)
+
+    # ---- IMU: Table 3 residual errors, then the Tables 1-2 intrinsics (eq. 1-2 inverted)
+    gyro_bias = rng.choice([-1.0, 1.0], 3) * sc.gyro_bias_deg_h * DEG / 3600.0
+    accel_bias = rng.choice([-1.0, 1.0], 3) * sc.accel_bias_ug * UG
+    gyro_nd = sc.gyro_arw_deg_rth * DEG / 60.0          # [rad/s/sqrt(Hz)]
+    accel_nd = sc.accel_vrw_m_s_rth / 60.0              # [m/s^2/sqrt(Hz)]
+    gyro_meas = truth.gyro_body + gyro_bias + rng.normal(0, gyro_nd / math.sqrt(dt), (n, 3))
+    accel_meas = truth.accel_body + accel_bias + rng.normal(0, accel_nd / math.sqrt(dt), (n, 3))
+    gyro_raw = TABLE2_GYRO.distort(gyro_meas)
+    accel_raw = TABLE1_ACCEL.distort(accel_meas)
+    imu = pd.DataFrame({"t": t, "ax": accel_raw[:, 0], "ay": accel_raw[:, 1], "az": accel_raw[:, 2],
+                        "wx": gyro_raw[:, 0], "wy": gyro_raw[:, 1], "wz": gyro_raw[:, 2]})
+
+    # ---- GNSS at 1 Hz (epochs on whole seconds, as receivers align to GPS time)
+    step = int(round(1.0 / dt))
+    gi = np.arange(step, n, step)
+    lever = np.array(sc.gnss_lever_arm)
+    p_ant = truth.enu_p[gi] + np.einsum("nij,j->ni", truth.enu_R_body[gi], lever)
+    w_nb = truth.gyro_body[gi] - np.einsum("nji,j->ni", truth.enu_R_body[gi], w_ie)
+    v_ant = truth.enu_v[gi] + np.einsum("nij,nj->ni", truth.enu_R_body[gi], np.cross(w_nb, lever))
+    sig = np.array(sc.gnss_sigma_pos)
+    sig_c = sc.correlated_fraction * sig
+    sig_w = np.sqrt(sig**2 - sig_c**2)
+    err = _gauss_markov(rng, len(gi), 1.0, sc.correlation_time_s, sig_c) + rng.normal(0, 1, (len(gi), 3)) * sig_w
+    keep = ~_in_windows(t[gi], sc.gnss_outages)
+    gross_idx = np.array([], int)
+    if sc.gnss_gross_errors:
+        cand = np.flatnonzero(keep & (t[gi] > 60))
+        gross_idx = rng.choice(cand, min(sc.gnss_gross_errors, len(cand)), replace=False)
+        mag = rng.uniform(15, 40, len(gross_idx))
+        dirn = rng.normal(0, 1, (len(gross_idx), 3))
+        err[gross_idx] += dirn / np.linalg.norm(dirn, axis=1, keepdims=True) * mag[:, None]
+    meas = p_ant + err
+    geo = enu2geodetic(meas, sc.origin)
+    vel = v_ant + rng.normal(0, sc.gnss_sigma_vel, v_ant.shape)
+    gnss = pd.DataFrame({"t": t[gi], "lat": geo[:, 0], "lon": geo[:, 1], "h": geo[:, 2],
+                         "ve": vel[:, 0], "vn": vel[:, 1], "vu": vel[:, 2]})[keep].reset_index(drop=True)
+
+    # ---- ground stations
+    stations = _default_stations(sc)
+    streams: dict[str, list[pd.DataFrame]] = {"laser": [], "radar": []}
+    phase = {StationKind.LASER: 0.013, StationKind.RADAR: 0.037}
+    rate = {StationKind.LASER: 5.0, StationKind.RADAR: 2.0}
+    max_range = {StationKind.LASER: 2500.0, StationKind.RADAR: 8000.0}
+    for st in stations:
+        tm = np.arange(t[0] + phase[st.kind], t[-1] - dt, 1.0 / rate[st.kind])
+        # truth at tm by linear interpolation of position; attitude from the nearest sample
+        pos = np.column_stack([np.interp(tm, t, truth.enu_p[:, i]) for i in range(3)])
+        Rn = truth.enu_R_body[np.clip(np.searchsorted(t, tm), 0, n - 1)]
+        tgt = pos + np.einsum("nij,j->ni", Rn, np.array(st.body_p_target))
+        aer = _aer(tgt, st, sc.origin)
+        sig_r = st.range.sigma(aer[:, 0])
+        noise = rng.normal(0, 1, aer.shape) * np.column_stack(
+            [sig_r, st.azimuth.sigma(aer[:, 0]), st.elevation.sigma(aer[:, 0])])
+        z = aer + noise
+        ok = (aer[:, 2] > 3.0 * DEG) & (aer[:, 0] < max_range[st.kind]) & ~_in_windows(tm, sc.track_occlusions)
+        if sc.track_gross_errors > 0:
+            bad = rng.random(len(tm)) < sc.track_gross_errors
+            z[bad, 0] += rng.choice([-1, 1], bad.sum()) * rng.uniform(20, 80, bad.sum()) * sig_r[bad]
+            z[bad, 1:] += rng.normal(0, 1, (bad.sum(), 2)) * 2.0 * DEG
+        raw = np.column_stack([st.range.distort(z[:, 0]), st.azimuth.distort(z[:, 1]),
+                               st.elevation.distort(z[:, 2])])
+        df = pd.DataFrame({"t": tm, "range": raw[:, 0], "azimuth": raw[:, 1], "elevation": raw[:, 2],
+                           "station": st.id})[ok]
+        streams[st.kind.value].append(df)
+
+    def cat(k: str) -> pd.DataFrame | None:
+        if not streams[k]:
+            return None
+        return pd.concat(streams[k]).sort_values("t", kind="stable").reset_index(drop=True)
+
+    laser, radar = cat("laser"), cat("radar")
+    for name, df in (("laser", laser), ("radar", radar)):
+        if df is not None and df["t"].duplicated().any():
+            raise AssertionError(f"simulated {name} stations share epochs")
+
+    rig = Rig(
+        origin=sc.origin,
+        imu=ImuConfig(accel=TABLE1_ACCEL, gyro=TABLE2_GYRO,
+                      accelerometer_noise_density=accel_nd, accelerometer_random_walk=2.0e-5,
+                      gyroscope_noise_density=gyro_nd, gyroscope_random_walk=1.0e-5,
+                      accel_bias_sigma=max(sc.accel_bias_ug, 1.0) * UG,
+                      gyro_bias_sigma=max(sc.gyro_bias_deg_h, 0.1) * DEG / 3600.0, earth_rotation=True),
+        gnss=GnssConfig(lever_arm=tuple(lever), sigma_pos=tuple(sig_w), sigma_vel=(sc.gnss_sigma_vel,) * 3,
+                        sigma_pos_correlated=tuple(sig_c), correlation_time_s=sc.correlation_time_s),
+        stations=stations,
+        calibration={"source": f"fgnav simulate paper (seed {sc.seed})"},
+    )
+    rpy = matrix2rpy(truth.enu_R_body)
+    truth_traj = Trajectory(t_s=t, enu_p=truth.enu_p, enu_v=truth.enu_v, rpy=rpy, origin=sc.origin,
+                            meta={"method": "truth", "scenario": _scenario_text(sc)})
+    flight = Flight(imu=imu, gnss=gnss, laser=laser, radar=radar,
+                    meta={"source": "fgnav simulate paper", "time_base": "seconds from simulation start",
+                          "scenario": _scenario_text(sc)})
+    info: dict[str, object] = {"gyro_bias": gyro_bias, "accel_bias": accel_bias, "gravity": g,
+                               "gnss_gross_t": t[gi][gross_idx].tolist()}
+    return SimulatedFlight(flight=flight, rig=rig, truth=truth_traj, scenario=sc, info=info)
+
+
+def _scenario_text(sc: PaperScenario) -> str:
+    d = dataclasses.asdict(sc)
+    d.pop("extra_stations")
+    return ", ".join(f"{k}={v}" for k, v in d.items())
+
+
+def write_simulation(sim: SimulatedFlight, out_dir: str | Path, *, overwrite: bool = False) -> dict[str, Path]:
+    """Write ``flight/`` (CSV contract), ``rig.yaml`` and ``truth.csv`` into ``out_dir``.
+
+    Returns:
+        Paths by name: ``flight``, ``rig``, ``truth``.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = {"flight": out / "flight", "rig": out / "rig.yaml", "truth": out / "truth.csv"}
+    for p in paths.values():
+        if p.exists() and not overwrite and not (p.is_dir() and not any(p.iterdir())):
+            raise FileExistsError(p)
+    write_flight_csv(sim.flight, paths["flight"], overwrite=True)
+    save_rig(sim.rig, paths["rig"])
+    write_trajectory(paths["truth"], sim.truth)
+    return paths
