@@ -556,7 +556,7 @@ def rig_to_dict(rig: Rig) -> dict[str, Any]:
     out["origin"] = (None if rig.origin is None else
                      {"lat_deg": rig.origin[0], "lon_deg": rig.origin[1], "h_m": rig.origin[2]})
     out["imu"] = {
-        "body_R_imu": [list(r) for r in imu.body_R_imu],
+        "body_R_imu": [[float(x) for x in r] for r in imu.body_R_imu],
         "earth_rotation": imu.earth_rotation,
         "time_offset_s": imu.time_offset_s,
         "accelerometer_noise_density": imu.accelerometer_noise_density,
@@ -574,7 +574,7 @@ def rig_to_dict(rig: Rig) -> dict[str, Any]:
         "lever_arm_m": _l(g.lever_arm), "sigma_pos_m": _l(g.sigma_pos), "sigma_vel_m_s": _l(g.sigma_vel),
         "sigma_pos_correlated_m": _l(g.sigma_pos_correlated), "correlation_time_s": g.correlation_time_s,
         "use_velocity": g.use_velocity, "time_offset_s": g.time_offset_s,
-        "robust": {"loss": g.robust.kind.value, "threshold": g.robust.threshold},
+        "robust": {"loss": g.robust.kind.value, "threshold": float(g.robust.threshold)},
     }
     stations = []
     for s in rig.stations:
@@ -583,7 +583,7 @@ def rig_to_dict(rig: Rig) -> dict[str, Any]:
                                         strict=True)))
         stations.append({
             "id": s.id, "kind": s.kind.value, "position": pos,
-            "enu_R_station": [list(r) for r in s.enu_R_station],
+            "enu_R_station": [[float(x) for x in r] for r in s.enu_R_station],
             "target_lever_arm_m": _l(s.body_p_target), "time_offset_s": s.time_offset_s,
             "range": _channel_dict(s.range, "bias_m", "sigma_m", 1.0),
             "azimuth": _channel_dict(s.azimuth, "bias_deg", "sigma_deg", DEG),
@@ -646,7 +646,7 @@ def save_rig(rig: Rig, path: str | Path, *, overwrite: bool = True, backup: bool
             made = path.with_name(f"{path.name}.bak{i}")
             i += 1
         made.write_bytes(path.read_bytes())
-    text = "# fgnav sensor rig file (docs/rig.md)\n" + yaml.safe_dump(rig_to_dict(rig), sort_keys=False)
+    text = "# fgnav sensor rig file (docs/rig.md)\n" + yaml.safe_dump(rig_to_dict(rig), sort_keys=False, default_flow_style=None)
     atomic_write_text(path, text)
     return made
 

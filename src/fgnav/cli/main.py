@@ -20,6 +20,10 @@ from fgnav.errors import FgnavError
 
 # (module, attribute) of every command or group attached to the root.
 _COMMANDS: list[tuple[str, str]] = [
+    ("fgnav.cli.demo", "demo"),
+    ("fgnav.cli.simulate", "simulate"),
+    ("fgnav.cli.solve", "solve"),
+    ("fgnav.cli.stats", "stats"),
     ("fgnav.cli.rig", "rig"),
 ]
 

@@ -32,12 +32,11 @@ from fgnav.errors import SolverError
 from fgnav.frames import matrix2rpy
 from fgnav.io.flight import Flight
 from fgnav.io.trajectory import Trajectory
-from fgnav.ppk.factors import gnss as gnss_factors
 from fgnav.ppk.factors.noise import noise_model
-from fgnav.ppk.factors.vectorized import GnssVelocityRows, StationRows
+from fgnav.ppk.factors.vectorized import GaussMarkovRows, GnssPositionRows, GnssVelocityRows, StationRows
 from fgnav.ppk.imu import ImuSamples, NavEnvironment, preintegrate, preintegration_params, prepare_imu
 from fgnav.ppk.initial import initial_states
-from fgnav.ppk.keys import B, V, X
+from fgnav.ppk.keys import B, G, V, X
 from fgnav.ppk.lm import LmParams, LmResult, linearize, optimize
 from fgnav.ppk.measurements import Measurements, collect
 from fgnav.ppk.solution import Method, Solution
@@ -120,34 +119,32 @@ def nearest_node(t_nodes: FloatArray, t: FloatArray) -> np.ndarray:
 
 @dataclass
 class AidingProblem:
-    """The aiding part of the graph: GNSS position factors (gtsam) and vectorized blocks.
+    """The graph (IMU, priors, ZUPT: gtsam factors) and the vectorized aiding blocks.
 
     Attributes:
-        graph: the full nonlinear graph (IMU, priors and GNSS position factors).
-        gnss_factor_index: graph index of each GNSS epoch's position factor (-1: none).
-        gnss_sigma: (N, 3) sigma of each GNSS position factor as built.
+        graph: the nonlinear graph.
+        gnss_pos: GNSS position rows, or None.
+        gauss_markov: the GNSS error process, or None.
         stations: station range/angle rows, or None.
         gnss_vel: GNSS velocity rows, or None.
     """
 
     graph: gtsam.NonlinearFactorGraph
-    gnss_factor_index: np.ndarray
-    gnss_sigma: FloatArray
+    gnss_pos: GnssPositionRows | None
+    gauss_markov: GaussMarkovRows | None
     stations: StationRows | None
     gnss_vel: GnssVelocityRows | None
 
     @property
     def blocks(self) -> list[Any]:
         """The vectorized blocks present."""
-        return [b for b in (self.stations, self.gnss_vel) if b is not None]
+        return [b for b in (self.gnss_pos, self.gauss_markov, self.stations, self.gnss_vel) if b is not None]
 
-    def gnss_norms(self, values: gtsam.Values) -> FloatArray:
-        """Whitened norms of the GNSS position factors with their nominal sigma (NaN: no factor)."""
-        out = np.full(len(self.gnss_factor_index), np.nan)
-        for j, fi in enumerate(self.gnss_factor_index):
-            if fi >= 0:
-                e = np.asarray(self.graph.at(int(fi)).unwhitenedError(values)) / self.gnss_sigma[j]
-                out[j] = float(np.linalg.norm(e))
+    def gnss_norms(self, values: gtsam.Values, n_epochs: int) -> FloatArray:
+        """Whitened norms of the GNSS position factors per GNSS epoch (NaN: no factor)."""
+        out = np.full(n_epochs, np.nan)
+        if self.gnss_pos is not None:
+            out[self.gnss_pos.source] = self.gnss_pos.norms(values)
         return out
 
 
@@ -167,19 +164,23 @@ def build_aiding(base: gtsam.NonlinearFactorGraph, meas: Measurements, rig: Rig,
     graph = gtsam.NonlinearFactorGraph(base)
     g = meas.gnss
     lever = np.array(rig.gnss.lever_arm)
-    gnss_index = np.full(0 if g is None else len(g.t_s), -1)
-    gnss_sigma = np.zeros((len(gnss_index), 3))
-    vel = None
+    vel = pos = gm = None
     if g is not None:
         nodes = node_of["gnss"]
+        ok = nodes >= 0
+        src = np.flatnonzero(ok)
         scale = np.ones(len(nodes)) if gnss_scale is None else gnss_scale
-        for j, n in enumerate(nodes):
-            if n < 0:
-                continue
-            gnss_index[j] = graph.size()
-            gnss_sigma[j] = g.sigma_p[j]
-            graph.add(gnss_factors.position_factor(X(int(n)), g.enu_p[j], lever, g.sigma_p[j] * scale[j],
-                                                   rig.gnss.robust))
+        g_keys = None
+        if g.correlated and g.sigma_correlated is not None and g.sigma_white is not None:
+            g_keys = np.array([G(int(j)) for j in src], dtype=np.uint64)
+            gm = GaussMarkovRows(g_keys=g_keys, t_s=g.t_s[src], sigma=g.sigma_correlated,
+                                 tau_s=g.correlation_time_s)
+            sig = g.sigma_white[src]
+        else:
+            sig = g.sigma_p[src]
+        pos = GnssPositionRows(x_keys=np.array([X(int(n)) for n in nodes[ok]], dtype=np.uint64), g_keys=g_keys,
+                               z=g.enu_p[src], sigma=sig, lever=lever, loss=rig.gnss.robust, source=src,
+                               scale=scale[src])
         if g.enu_v is not None and g.sigma_v is not None:
             ok = nodes >= 0
             n_ok = nodes[ok]
@@ -220,8 +221,7 @@ def build_aiding(base: gtsam.NonlinearFactorGraph, meas: Measurements, rig: Rig,
             source=cat("src"),
             range_on=range_on if range_on is not None else np.zeros(0, bool),
             angle_on=angle_on if angle_on is not None else np.zeros(0, bool))
-    return AidingProblem(graph=graph, gnss_factor_index=gnss_index, gnss_sigma=gnss_sigma, stations=stations,
-                         gnss_vel=vel)
+    return AidingProblem(graph=graph, gnss_pos=pos, gauss_markov=gm, stations=stations, gnss_vel=vel)
 
 
 def assign_nodes(meas: Measurements, t_nodes: FloatArray, opts: BatchOptions) -> dict[str, np.ndarray]:
@@ -295,7 +295,10 @@ def solve_batch(flight: Flight, rig: Rig, options: BatchOptions | None = None) -
         base.add(gtsam.CombinedImuFactor(X(i), V(i), X(i + 1), V(i + 1), B(i), B(i + 1), pim))
 
     problem = build_aiding(base, meas, rig, t_nodes, node_of, imu, R_init, env)
-    ordering = gtsam.Ordering.ColamdNonlinearFactorGraph(problem.graph)
+    if problem.gnss_pos is not None and problem.gnss_pos.g_keys is not None:
+        for k in problem.gnss_pos.g_keys:
+            values.insert(int(k), np.zeros(3))
+    ordering = gtsam.Ordering.ColamdGaussianFactorGraph(linearize(problem.graph, problem.blocks, values))
     timings["graph_build"] = time.perf_counter() - t2
 
     t3 = time.perf_counter()
@@ -342,7 +345,7 @@ def second_stage(problem: AidingProblem, res1: LmResult, base: gtsam.NonlinearFa
     v1 = res1.values
     diag: dict[str, Any] = {}
     thr_g = opts.gnss_outlier_sigma * np.sqrt(3.0)
-    gn = problem.gnss_norms(v1)
+    gn = problem.gnss_norms(v1, 0 if meas.gnss is None else len(meas.gnss.t_s))
     gnss_scale = np.where(np.isfinite(gn) & (gn > thr_g), gn / thr_g, 1.0)
     vel_scale = None
     if problem.gnss_vel is not None:
@@ -362,8 +365,7 @@ def second_stage(problem: AidingProblem, res1: LmResult, base: gtsam.NonlinearFa
     if not changed:
         return problem, res1, diag
     problem = build_aiding(base, meas, rig, t_nodes, node_of, imu, R_init, env, gnss_scale, vel_scale, range_on, angle_on)
-    res2 = optimize(problem.graph, v1, opts.lm, gtsam.Ordering.ColamdNonlinearFactorGraph(problem.graph),
-                    problem.blocks)
+    res2 = optimize(problem.graph, v1, opts.lm, None, problem.blocks)
     diag["stage2_iterations"] = res2.iterations
     logger.info("batch stage 2: %d GNSS epochs down-weighted, %d ranges and %d angle pairs removed",
                 diag["gnss_downweighted"], diag.get("range_removed", 0), diag.get("angle_removed", 0))

@@ -100,14 +100,13 @@ def optimize(graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, params: Lm
         graph: the factor graph.
         values: the initial estimate (not modified).
         params: optimizer parameters.
-        ordering: elimination ordering; default COLAMD of ``graph`` (the blocks must not add
-            connections between variables that ``graph`` does not already connect).
+        ordering: elimination ordering; default COLAMD of the linearized graph and blocks.
         blocks: vectorized factor blocks.
     """
     p = params or LmParams()
     t0 = time.perf_counter()
     if ordering is None:
-        ordering = gtsam.Ordering.ColamdNonlinearFactorGraph(graph)
+        ordering = gtsam.Ordering.ColamdGaussianFactorGraph(linearize(graph, blocks, values))
     keys = list(values.keys())
     zero = values.zeroVectors()
     dim_of = {k: zero.at(k).shape[0] for k in keys}

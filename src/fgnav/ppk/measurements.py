@@ -31,9 +31,13 @@ class GnssData:
     Attributes:
         t_s: (N,) epochs (rig time offset applied) [s].
         enu_p: (N, 3) antenna position [m].
-        sigma_p: (N, 3) 1-sigma used by the solvers (white + the correlated-error rule) [m].
+        sigma_p: (N, 3) 1-sigma for a solver that treats the error as white (white + the
+            correlated-error rule of :func:`correlated_inflation`) [m].
         enu_v: (N, 3) antenna velocity [m/s] or None.
         sigma_v: (N, 3) [m/s] or None.
+        sigma_white: (N, 3) white part of the position error [m].
+        sigma_correlated: (3,) 1-sigma of the Gauss-Markov part [m] (zeros: none).
+        correlation_time_s: its correlation time [s].
     """
 
     t_s: FloatArray
@@ -41,6 +45,15 @@ class GnssData:
     sigma_p: Array3
     enu_v: Array3 | None
     sigma_v: Array3 | None
+    sigma_white: Array3 | None = None
+    sigma_correlated: FloatArray | None = None
+    correlation_time_s: float = 0.0
+
+    @property
+    def correlated(self) -> bool:
+        """Whether the error model has a Gauss-Markov component."""
+        return (self.correlation_time_s > 0 and self.sigma_correlated is not None
+                and bool(np.any(self.sigma_correlated > 0)))
 
 
 @dataclass(frozen=True)
@@ -132,7 +145,7 @@ def collect(flight: Flight, rig: Rig) -> Measurements:
         sig_p = correlated_inflation(sig_w, np.array(cfg.sigma_pos_correlated), cfg.correlation_time_s, dt)
         if cfg.correlation_time_s > 0 and any(cfg.sigma_pos_correlated):
             notes.append(f"gnss: correlated error ({list(cfg.sigma_pos_correlated)} m, tau "
-                         f"{cfg.correlation_time_s} s) folded into the sigma by the averaging rule")
+                         f"{cfg.correlation_time_s} s)")
         vel = sv = None
         if cfg.use_velocity and all(c in g.columns for c in ("ve", "vn", "vu")):
             v = g[["ve", "vn", "vu"]].to_numpy(float)
@@ -145,7 +158,9 @@ def collect(flight: Flight, rig: Rig) -> Measurements:
                     sv = np.where(np.isfinite(s) & (s > 0), s, sv)
             else:
                 notes.append("gnss: velocity columns contain NaN; velocities not used")
-        gnss = GnssData(t_s=t, enu_p=enu, sigma_p=sig_p, enu_v=vel, sigma_v=sv)
+        gnss = GnssData(t_s=t, enu_p=enu, sigma_p=sig_p, enu_v=vel, sigma_v=sv, sigma_white=sig_w,
+                        sigma_correlated=np.array(cfg.sigma_pos_correlated, float),
+                        correlation_time_s=cfg.correlation_time_s)
     tracks: list[TrackData] = []
     for kind, df in ((StationKind.LASER, flight.laser), (StationKind.RADAR, flight.radar)):
         if df is None or not len(df):

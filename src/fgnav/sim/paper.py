@@ -16,8 +16,9 @@ decelerates and descends. Sensors:
   arm.
 - Laser ranging-and-angle station at 5 Hz: range 0.5 m; the paper gives no angle accuracy, we
   use 0.05 deg for the gimbal encoder. Radar at 2 Hz: range 1 m, angles 0.3 deg (also our
-  choice). Both stations within ~1.5 km of the flight; no measurement below 3 deg elevation or
-  beyond the station's maximum range. Both carry channel biases/scales that the rig records.
+  choice). Both stations within ~1.5 km of the flight, on ground 15-20 m below the take-off
+  pad so they see the UAV from the pad on; no measurement below 0.5 deg elevation or beyond the
+  station's maximum range. Both carry channel biases/scales that the rig records.
 """
 
 from __future__ import annotations
@@ -51,6 +52,8 @@ from fgnav.sim.trajectory import Segment, coordinated_attitude, design_path, imu
 logger = logging.getLogger(__name__)
 
 UG = 9.80665e-6  # one micro-g [m/s^2]
+MIN_ELEVATION = 0.5 * math.pi / 180.0
+"""Stations see the UAV above this elevation [rad]."""
 
 TABLE1_ACCEL = AxisIntrinsics(misalignment=(0.02, 0.01, 0.01), scale=(0.99, 1.01, 0.98),
                               bias=(0.51, 0.65, 0.82))
@@ -189,7 +192,7 @@ def _default_stations(sc: PaperScenario) -> tuple[Station, ...]:
     stations = []
     if sc.laser:
         stations.append(Station(
-            id="laser1", kind=StationKind.LASER, position_enu=(650.0, 600.0, 3.0),
+            id="laser1", kind=StationKind.LASER, position_enu=(650.0, 600.0, -15.0),
             enu_R_station=tuple(map(tuple, _rot_deg(0.3, -0.2, 12.0))),
             body_p_target=(0.0, 0.0, -0.15),
             range=Channel(scale=1.002, bias=0.35, sigma_poly=(sc.laser_sigma_range_m, 0.0, 0.0)),
@@ -198,7 +201,7 @@ def _default_stations(sc: PaperScenario) -> tuple[Station, ...]:
                               sigma_poly=(sc.laser_sigma_angle_deg * DEG, 0, 0))))
     if sc.radar:
         stations.append(Station(
-            id="radar1", kind=StationKind.RADAR, position_enu=(350.0, 1150.0, 5.0),
+            id="radar1", kind=StationKind.RADAR, position_enu=(350.0, 1150.0, -20.0),
             enu_R_station=tuple(map(tuple, _rot_deg(0.0, 0.0, -35.0))),
             body_p_target=(0.05, 0.0, 0.10),
             range=Channel(scale=1.0, bias=-1.2, sigma_poly=(sc.radar_sigma_range_m, 0.0, 0.0)),
@@ -290,7 +293,7 @@ def simulate_paper_flight(scenario: PaperScenario | None = None) -> SimulatedFli
         noise = rng.normal(0, 1, aer.shape) * np.column_stack(
             [sig_r, st.azimuth.sigma(aer[:, 0]), st.elevation.sigma(aer[:, 0])])
         z = aer + noise
-        ok = (aer[:, 2] > 3.0 * DEG) & (aer[:, 0] < max_range[st.kind]) & ~_in_windows(tm, sc.track_occlusions)
+        ok = (aer[:, 2] > MIN_ELEVATION) & (aer[:, 0] < max_range[st.kind]) & ~_in_windows(tm, sc.track_occlusions)
         if sc.track_gross_errors > 0:
             bad = rng.random(len(tm)) < sc.track_gross_errors
             z[bad, 0] += rng.choice([-1, 1], bad.sum()) * rng.uniform(20, 80, bad.sum()) * sig_r[bad]
@@ -315,7 +318,7 @@ def simulate_paper_flight(scenario: PaperScenario | None = None) -> SimulatedFli
         origin=sc.origin,
         imu=ImuConfig(accel=TABLE1_ACCEL, gyro=TABLE2_GYRO,
                       accelerometer_noise_density=accel_nd, accelerometer_random_walk=2.0e-5,
-                      gyroscope_noise_density=gyro_nd, gyroscope_random_walk=1.0e-5,
+                      gyroscope_noise_density=gyro_nd, gyroscope_random_walk=1.0e-6,
                       accel_bias_sigma=max(sc.accel_bias_ug, 1.0) * UG,
                       gyro_bias_sigma=max(sc.gyro_bias_deg_h, 0.1) * DEG / 3600.0, earth_rotation=True),
         gnss=GnssConfig(lever_arm=tuple(lever), sigma_pos=tuple(sig_w), sigma_vel=(sc.gnss_sigma_vel,) * 3,

@@ -260,3 +260,115 @@ class GnssVelocityRows:
         unit = gtsam.noiseModel.Unit.Create(3)
         return [gtsam.JacobianFactor(int(kx), A_x[i], int(kv), A_v[i], b[i], unit)
                 for i, (kx, kv) in enumerate(zip(self.x_keys, self.v_keys, strict=True))]
+
+
+@dataclass
+class GnssPositionRows:
+    """GNSS antenna position factors ``p + R l (+ g) - z`` (paper eq. 3).
+
+    With a Gauss-Markov error model each epoch has a state ``g`` (key ``G(j)``) for the correlated
+    part, and the factor's sigma is the white part; see :class:`GaussMarkovRows`.
+
+    Attributes:
+        x_keys: (M,) pose keys.
+        g_keys: (M,) error-state keys, or None without a correlated component.
+        z: (M, 3) antenna positions [m].
+        sigma: (M, 3) white 1-sigma [m].
+        lever: (3,) ``body_p_ant0`` [m].
+        loss: robust loss.
+        scale: (M,) sigma multiplier (second-stage down-weighting).
+        source: (M,) GNSS epoch index of each row.
+    """
+
+    x_keys: np.ndarray
+    g_keys: np.ndarray | None
+    z: Array3
+    sigma: Array3
+    lever: FloatArray
+    loss: RobustLoss | None
+    source: np.ndarray
+    scale: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def __post_init__(self) -> None:
+        if len(self.scale) != len(self.x_keys):
+            self.scale = np.ones(len(self.x_keys))
+        self._skew_l = _skew_rows(np.tile(self.lever, (1, 1)))[0]
+
+    def _res(self, values: gtsam.Values) -> tuple[FloatArray, FloatArray]:
+        R, t = pose_arrays(values, self.x_keys)
+        e = t + R @ self.lever - self.z
+        if self.g_keys is not None:
+            e += np.array([values.atVector(int(k)) for k in self.g_keys]).reshape(-1, 3)
+        return e / (self.sigma * self.scale[:, None]), R
+
+    def norms(self, values: gtsam.Values) -> FloatArray:
+        """(M,) whitened norms with the nominal sigma (non-robust)."""
+        r, _ = self._res(values)
+        return np.linalg.norm(r * self.scale[:, None], axis=1)
+
+    def error(self, values: gtsam.Values) -> float:
+        """Total robust cost."""
+        r, _ = self._res(values)
+        return float(robust_rho_weight(np.linalg.norm(r, axis=1), self.loss)[0].sum())
+
+    def linearize(self, values: gtsam.Values) -> list[gtsam.JacobianFactor]:
+        """One ``JacobianFactor`` per epoch on the pose (and the error state)."""
+        r, R = self._res(values)
+        _, w = robust_rho_weight(np.linalg.norm(r, axis=1), self.loss)
+        ws = (np.sqrt(w)[:, None] / (self.sigma * self.scale[:, None]))
+        A_x = np.empty((len(r), 3, 6))
+        A_x[:, :, :3] = -R @ self._skew_l
+        A_x[:, :, 3:] = R
+        A_x *= ws[:, :, None]
+        b = -r * np.sqrt(w)[:, None]
+        unit = gtsam.noiseModel.Unit.Create(3)
+        if self.g_keys is None:
+            return [gtsam.JacobianFactor(int(k), A_x[i], b[i], unit) for i, k in enumerate(self.x_keys)]
+        A_g = np.einsum("ni,ij->nij", ws, np.eye(3))
+        return [gtsam.JacobianFactor(int(kx), A_x[i], int(kg), A_g[i], b[i], unit)
+                for i, (kx, kg) in enumerate(zip(self.x_keys, self.g_keys, strict=True))]
+
+
+@dataclass
+class GaussMarkovRows:
+    """First-order Gauss-Markov process on the GNSS error states (linear factors).
+
+    ``g[0] ~ N(0, sigma^2)``; ``g[j+1] - phi_j g[j] ~ N(0, sigma^2 (1 - phi_j^2))`` with
+    ``phi_j = exp(-dt_j / tau)``: the exact discretization for any spacing (outages included).
+
+    Attributes:
+        g_keys: (M,) keys in time order.
+        t_s: (M,) epochs [s].
+        sigma: (3,) stationary 1-sigma [m].
+        tau_s: correlation time [s].
+    """
+
+    g_keys: np.ndarray
+    t_s: FloatArray
+    sigma: FloatArray
+    tau_s: float
+
+    def __post_init__(self) -> None:
+        phi = np.exp(-np.diff(self.t_s) / self.tau_s)
+        self._phi = phi
+        self._q = np.sqrt(np.maximum(1.0 - phi**2, 1e-12))[:, None] * self.sigma[None, :]
+
+    def _res(self, values: gtsam.Values) -> tuple[FloatArray, FloatArray]:
+        g = np.array([values.atVector(int(k)) for k in self.g_keys]).reshape(-1, 3)
+        return g[0] / self.sigma, (g[1:] - self._phi[:, None] * g[:-1]) / self._q
+
+    def error(self, values: gtsam.Values) -> float:
+        """0.5 * squared whitened norm."""
+        r0, r = self._res(values)
+        return 0.5 * float(r0 @ r0 + (r * r).sum())
+
+    def linearize(self, values: gtsam.Values) -> list[gtsam.JacobianFactor]:
+        """The prior and one factor per step."""
+        r0, r = self._res(values)
+        unit = gtsam.noiseModel.Unit.Create(3)
+        out = [gtsam.JacobianFactor(int(self.g_keys[0]), np.diag(1.0 / self.sigma), -r0, unit)]
+        for j in range(len(r)):
+            inv = 1.0 / self._q[j]
+            out.append(gtsam.JacobianFactor(int(self.g_keys[j]), np.diag(-self._phi[j] * inv),
+                                            int(self.g_keys[j + 1]), np.diag(inv), -r[j], unit))
+        return out

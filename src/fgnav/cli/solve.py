@@ -1,0 +1,42 @@
+# SPDX-License-Identifier: BSD-3-Clause
+# Copyright the fgnav developers
+"""``fgnav solve``: a flight (folder or log) and a rig in, a trajectory out."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from fgnav.ppk.solution import Method
+
+_DEFAULT = Method.BATCH
+
+
+@click.command()
+@click.argument("flight", type=click.Path(exists=True, path_type=Path))
+@click.option("--rig", "rig_path", type=click.Path(exists=True, dir_okay=False, path_type=Path), required=True,
+              help="Sensor rig file (docs/rig.md).")
+@click.option("--method", type=click.Choice([m.value for m in Method]), default=_DEFAULT.value, show_default=True,
+              help="Solver.")
+@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), required=True,
+              help="Trajectory CSV to write (docs/formats.md).")
+@click.option("--tum", is_flag=True, help="Also write <output>.tum for evo.")
+@click.option("--overwrite", is_flag=True, help="Replace an existing output file.")
+def solve(flight: Path, rig_path: Path, method: str, output: Path, tum: bool, overwrite: bool) -> None:
+    """Solve FLIGHT (a flight folder or a log file) with the sensor rig."""
+    from fgnav import ppk
+    from fgnav.io import load_flight, write_trajectory
+    from fgnav.rig import load_rig
+
+    if output.exists() and not overwrite:
+        raise FileExistsError(output)
+    rig = load_rig(rig_path)
+    fl = load_flight(flight)
+    sol = ppk.solve(fl, rig, method=Method(method))
+    write_trajectory(output, sol.trajectory, overwrite=True, tum=tum)
+    t = sol.trajectory.t_s
+    click.echo(f"{method}: {len(t)} epochs {t[0]:.2f}-{t[-1]:.2f} s in {sol.timings_s.get('total', 0.0):.2f} s "
+               f"-> {output}")
+    for k, v in sol.diagnostics.items():
+        click.echo(f"  {k}: {v}")
