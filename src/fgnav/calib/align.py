@@ -2,8 +2,8 @@
 # Copyright the fgnav developers
 """Coarse initial alignment from the data: levelling from the accelerometers, heading from GNSS.
 
-1. Levelling: the mean specific force over the longest still segment near the chosen end of
-   the flight (or, without one, over the first/last ``fallback_s`` seconds, reported as
+1. Levelling: the mean specific force over the rest segment (:func:`rest_segments`: still
+   IMU and, where GNSS is available, GNSS speed below 0.3 m/s) near the chosen end of the flight (or, without one, over the first/last ``fallback_s`` seconds, reported as
    "averaged") gives roll and pitch: ``f = g [-sin(pitch), sin(roll) cos(pitch), cos(roll) cos(pitch)]``.
 2. Heading: the gyros carry the attitude (Earth rate removed) from the levelling epoch to the
    epochs where the GNSS horizontal speed exceeds ``min_speed`` [m/s]; the mean difference
@@ -125,6 +125,38 @@ def propagate_attitude(t_s: FloatArray, gyro: Array3, t_from: float, t_to: float
     return _propagate(t_s, gyro, i_from, i_to, R0, w_ie)
 
 
+def rest_segments(t_s: FloatArray, accel: Array3, gyro: Array3, gnss_t_s: FloatArray | None,
+                  gnss_enu_v: Array3 | None, *, accel_noise_density: float, gyro_noise_density: float,
+                  max_gnss_speed: float = 0.3, min_duration_s: float = 5.0) -> list[tuple[int, int]]:
+    """Index ranges ``[i0, i1)`` where the vehicle is at rest.
+
+    Still by the IMU (:func:`find_still_segments` with :func:`still_thresholds`) and, where GNSS
+    velocity is available within 1.5 s, slower than ``max_gnss_speed`` [m/s]: without vibration an
+    IMU alone cannot tell rest from steady straight flight, and a noisy one hardly anything. When
+    the flight has GNSS, stretches without GNSS (outages) are never declared at rest.
+    """
+    rate = 1.0 / float(np.median(np.diff(t_s)))
+    a_max, g_max = still_thresholds(rate, accel_noise_density, gyro_noise_density)
+    segs = find_still_segments(t_s, accel, gyro, accel_std_max=a_max, gyro_std_max=g_max,
+                               min_duration_s=min_duration_s)
+    if gnss_t_s is None or gnss_enu_v is None or len(gnss_t_s) < 2 or not segs:
+        return segs
+    mask = np.zeros(len(t_s), bool)
+    for a, b in segs:
+        mask[a:b] = True
+    speed = np.linalg.norm(gnss_enu_v, axis=1)
+    j = np.clip(np.searchsorted(gnss_t_s, t_s), 1, len(gnss_t_s) - 1)
+    near = np.minimum(np.abs(gnss_t_s[j] - t_s), np.abs(gnss_t_s[j - 1] - t_s)) < 1.5
+    slow = np.maximum(speed[j], speed[j - 1]) < max_gnss_speed
+    mask &= near & slow  # with GNSS in the flight, rest is only declared where GNSS confirms it
+    out = []
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(int), [0]])))
+    for a, b in zip(edges[::2], edges[1::2], strict=True):
+        if t_s[b - 1] - t_s[a] >= min_duration_s:
+            out.append((int(a), int(b)))
+    return out
+
+
 def _propagate(t_s: FloatArray, gyro: Array3, i_from: int, i_to: int, R0: Mat3, w_ie: Vec3) -> Mat3:
     """Carry ``R0`` at sample ``i_from`` to sample ``i_to`` with the gyros (either direction)."""
     R = R0.copy()
@@ -169,9 +201,8 @@ def coarse_alignment(t_s: FloatArray, accel_body: Array3, gyro_body: Array3, gns
     """
     n = len(t_s)
     notes: list[str] = []
-    rate = 1.0 / float(np.median(np.diff(t_s)))
-    a_max, g_max = still_thresholds(rate, accel_noise_density, gyro_noise_density)
-    segs = find_still_segments(t_s, accel_body, gyro_body, accel_std_max=a_max, gyro_std_max=g_max)
+    segs = rest_segments(t_s, accel_body, gyro_body, gnss_t_s, gnss_enu_v,
+                         accel_noise_density=accel_noise_density, gyro_noise_density=gyro_noise_density)
     seg = None
     if segs:
         seg = segs[-1] if at_end else segs[0]

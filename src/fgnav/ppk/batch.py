@@ -27,7 +27,7 @@ import gtsam
 import numpy as np
 
 from fgnav._typing import FloatArray
-from fgnav.calib.align import Alignment, coarse_alignment, find_still_segments, propagate_attitude, still_thresholds
+from fgnav.calib.align import Alignment, coarse_alignment, propagate_attitude, rest_segments
 from fgnav.errors import SolverError
 from fgnav.frames import matrix2rpy
 from fgnav.io.flight import Flight
@@ -388,28 +388,21 @@ def node_sigmas(gfg: gtsam.GaussianFactorGraph, values: gtsam.Values, n: int, R:
     return sp, sv, sa
 
 
-def still_nodes(imu: ImuSamples, t_nodes: FloatArray, rig: Rig, meas: Measurements, margin_s: float = 0.5,
-                max_gnss_speed: float = 0.3) -> np.ndarray:
-    """Indices of the nodes where the vehicle is at rest.
-
-    A node qualifies inside a still segment of the IMU record (shrunk by ``margin_s``) and, when
-    the flight has GNSS, only where the GNSS speed (velocity, or differenced positions) near the
-    node is below ``max_gnss_speed`` [m/s]: a vibration-free IMU cannot tell rest from steady
-    straight flight.
-    """
-    rate = 1.0 / float(np.median(np.diff(imu.t_s)))
-    a_max, g_max = still_thresholds(rate, rig.imu.accelerometer_noise_density, rig.imu.gyroscope_noise_density)
-    segs = find_still_segments(imu.t_s, imu.accel_body, imu.gyro_body, accel_std_max=a_max, gyro_std_max=g_max)
+def still_nodes(imu: ImuSamples, t_nodes: FloatArray, rig: Rig, meas: Measurements, margin_s: float = 0.5
+                ) -> np.ndarray:
+    """Indices of the nodes inside rest segments (:func:`fgnav.calib.align.rest_segments`),
+    shrunk by ``margin_s`` at both ends."""
+    g = meas.gnss
+    gt = gv = None
+    if g is not None and len(g.t_s) > 1:
+        gt = g.t_s
+        gv = g.enu_v if g.enu_v is not None else np.gradient(g.enu_p, g.t_s, axis=0)
+    segs = rest_segments(imu.t_s, imu.accel_body, imu.gyro_body, gt, gv,
+                         accel_noise_density=rig.imu.accelerometer_noise_density,
+                         gyro_noise_density=rig.imu.gyroscope_noise_density)
     mask = np.zeros(len(t_nodes), bool)
     for a, b in segs:
         mask |= (t_nodes >= imu.t_s[a] + margin_s) & (t_nodes <= imu.t_s[b - 1] - margin_s)
-    g = meas.gnss
-    if g is not None and len(g.t_s) > 1:
-        v = g.enu_v if g.enu_v is not None else np.gradient(g.enu_p, g.t_s, axis=0)
-        speed = np.linalg.norm(v, axis=1)
-        j = np.clip(np.searchsorted(g.t_s, t_nodes), 1, len(g.t_s) - 1)
-        near = np.abs(g.t_s[j] - t_nodes) < 1.5
-        mask &= near & (np.maximum(speed[j], speed[j - 1]) < max_gnss_speed)
     return np.flatnonzero(mask)
 
 

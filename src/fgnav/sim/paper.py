@@ -317,8 +317,8 @@ def simulate_paper_flight(scenario: PaperScenario | None = None) -> SimulatedFli
     rig = Rig(
         origin=sc.origin,
         imu=ImuConfig(accel=TABLE1_ACCEL, gyro=TABLE2_GYRO,
-                      accelerometer_noise_density=accel_nd, accelerometer_random_walk=2.0e-5,
-                      gyroscope_noise_density=gyro_nd, gyroscope_random_walk=1.0e-6,
+                      accelerometer_noise_density=max(accel_nd, 1e-4), accelerometer_random_walk=2.0e-5,
+                      gyroscope_noise_density=max(gyro_nd, 1e-6), gyroscope_random_walk=1.0e-6,
                       accel_bias_sigma=max(sc.accel_bias_ug, 1.0) * UG,
                       gyro_bias_sigma=max(sc.gyro_bias_deg_h, 0.1) * DEG / 3600.0, earth_rotation=True),
         gnss=GnssConfig(lever_arm=tuple(lever), sigma_pos=tuple(sig_w), sigma_vel=(sc.gnss_sigma_vel,) * 3,

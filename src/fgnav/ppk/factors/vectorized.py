@@ -1,11 +1,11 @@
 # SPDX-License-Identifier: BSD-3-Clause
 # Copyright the fgnav developers
-"""Aiding factors evaluated for all epochs at once with numpy.
+r"""Aiding factors evaluated for all epochs at once with numpy.
 
 gtsam calls a Python ``CustomFactor`` once per factor and per linearization; on a 600 s flight
 with ~9,000 station factors that costs about 0.1 ms each and dominates the solve. These blocks
 evaluate every residual and Jacobian in one vectorized pass and hand gtsam ready
-``JacobianFactor``\\ s (whitened, robustly reweighted), one per node. The robust loss follows
+``JacobianFactor`` s (whitened, robustly reweighted), one per node. The robust loss follows
 gtsam's ``noiseModel::Robust``: the cost of a factor is ``rho(||whitened error||)`` and its
 linearization is the whitened system scaled by ``sqrt(w)``, ``w = rho'(x) / x``.
 
