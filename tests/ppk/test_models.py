@@ -5,7 +5,6 @@ from __future__ import annotations
 import gtsam
 import numpy as np
 import pytest
-from gtsam.utils.numerical_derivative import numericalDerivative11
 
 from fgnav.frames import rpy2matrix
 from fgnav.ppk.factors.vectorized import (
@@ -16,8 +15,8 @@ from fgnav.ppk.factors.vectorized import (
     robust_rho_weight,
 )
 from fgnav.ppk.keys import G, V, X
-from fgnav.ppk.models.ground import GroundAerModel
 from fgnav.ppk.models.gnss import GnssPositionModel, GnssVelocityModel
+from fgnav.ppk.models.ground import GroundAerModel
 from fgnav.rig import Channel, LossKind, RobustLoss
 
 

@@ -82,7 +82,8 @@ class BatchOptions:
 
 def node_times(meas: Measurements, imu: ImuSamples, opts: BatchOptions) -> FloatArray:
     """Keyframe epochs: every GNSS epoch, then station epochs farther than the snap threshold
-    from any node (highest-rate station first), the flight's ends, and fill nodes in gaps."""
+    from any node (highest-rate station first), the flight's ends, and fill nodes in gaps.
+    """
     t_lo, t_hi = float(imu.t_s[0]), float(imu.t_s[-1])
     snap = max(opts.snap_threshold_s, opts.merge_tol_s)
     inside = lambda t: t[(t >= t_lo) & (t <= t_hi)]  # noqa: E731
@@ -226,7 +227,8 @@ def build_aiding(base: gtsam.NonlinearFactorGraph, meas: Measurements, rig: Rig,
 
 def assign_nodes(meas: Measurements, t_nodes: FloatArray, opts: BatchOptions) -> dict[str, np.ndarray]:
     """Node index of every GNSS epoch (exact, else -1) and station epoch (nearest within the snap
-    threshold, else -1), by stream name."""
+    threshold, else -1), by stream name.
+    """
     def within(t: FloatArray, tol: float) -> np.ndarray:
         n = nearest_node(t_nodes, t)
         return np.where(np.abs(t_nodes[n] - t) <= tol + 1e-12, n, -1)
@@ -391,7 +393,8 @@ def node_sigmas(gfg: gtsam.GaussianFactorGraph, values: gtsam.Values, n: int, R:
 def still_nodes(imu: ImuSamples, t_nodes: FloatArray, rig: Rig, meas: Measurements, margin_s: float = 0.5
                 ) -> np.ndarray:
     """Indices of the nodes inside rest segments (:func:`fgnav.calib.align.rest_segments`),
-    shrunk by ``margin_s`` at both ends."""
+    shrunk by ``margin_s`` at both ends.
+    """
     g = meas.gnss
     gt = gv = None
     if g is not None and len(g.t_s) > 1:

@@ -85,7 +85,7 @@ def prepare_imu(flight: Flight, rig: Rig, *, rotation_compensation: bool = True)
 
 
 def preintegration_params(rig: Rig, env: NavEnvironment) -> gtsam.PreintegrationCombinedParams:
-    """gtsam parameters from the rig's noise model, local gravity and Earth rate."""
+    """Gtsam parameters from the rig's noise model, local gravity and Earth rate."""
     p = gtsam.PreintegrationCombinedParams.MakeSharedU(env.gravity)
     imu = rig.imu
     p.setAccelerometerCovariance(np.eye(3) * imu.accelerometer_noise_density**2)

@@ -4,7 +4,7 @@
 
 from __future__ import annotations
 
-from fgnav.ppk.models.ground import GroundAerModel
 from fgnav.ppk.models.gnss import GnssPositionModel, GnssVelocityModel
+from fgnav.ppk.models.ground import GroundAerModel
 
 __all__ = ["GroundAerModel", "GnssPositionModel", "GnssVelocityModel"]
