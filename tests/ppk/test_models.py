@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import gtsam
 import numpy as np
 import pytest
@@ -14,7 +16,7 @@ from fgnav.ppk.factors.vectorized import (
     StationRows,
     robust_rho_weight,
 )
-from fgnav.ppk.keys import G, V, X
+from fgnav.ppk.keys import G, L, V, X
 from fgnav.ppk.models.gnss import GnssPositionModel, GnssVelocityModel
 from fgnav.ppk.models.ground import GroundAerModel
 from fgnav.rig import Channel, LossKind, RobustLoss
@@ -132,6 +134,14 @@ def test_gnss_rows_linearization(rng: np.random.Generator) -> None:
                            z=rng.normal(0, 100, (n, 3)), sigma=np.full((n, 3), 2.0), lever=np.array([0.3, 0.1, 0.5]),
                            loss=None, source=np.arange(n))
     _check_block(pos, vals)
+    vals.insert(L(0), np.array([0.2, -0.3, 0.6]))
+    pos_l = dataclasses.replace(pos, l_key=L(0))
+    _check_block(pos_l, vals)
+    w = rng.normal(0, 0.2, (n, 3))
+    vel_l = GnssVelocityRows(x_keys=keys, v_keys=np.array([V(i) for i in range(n)], np.uint64),
+                             z=rng.normal(0, 10, (n, 3)), sigma=np.full((n, 3), 0.1), lever_velocity_body=np.zeros((n, 3)),
+                             loss=None, omega_body=w, l_key=L(0))
+    _check_block(vel_l, vals)
     vel = GnssVelocityRows(x_keys=keys, v_keys=np.array([V(i) for i in range(n)], np.uint64),
                            z=rng.normal(0, 10, (n, 3)), sigma=np.full((n, 3), 0.1),
                            lever_velocity_body=rng.normal(0, 0.1, (n, 3)), loss=None)

@@ -36,7 +36,7 @@ from fgnav.ppk.factors.noise import noise_model
 from fgnav.ppk.factors.vectorized import GaussMarkovRows, GnssPositionRows, GnssVelocityRows, StationRows
 from fgnav.ppk.imu import ImuSamples, NavEnvironment, preintegrate, preintegration_params, prepare_imu
 from fgnav.ppk.initial import initial_states
-from fgnav.ppk.keys import B, G, V, X
+from fgnav.ppk.keys import B, G, L, V, X
 from fgnav.ppk.lm import LmParams, LmResult, linearize, optimize
 from fgnav.ppk.measurements import Measurements, collect
 from fgnav.ppk.solution import Method, Solution
@@ -61,6 +61,8 @@ class BatchOptions:
         zupt: add zero-velocity updates at nodes inside still segments of the IMU record
             (detected by :func:`fgnav.calib.align.find_still_segments`, 0.5 s margins).
         zupt_sigma: their 1-sigma [m/s].
+        estimate_lever_arm: estimate the GNSS lever arm as a variable ``L(0)`` (prior: the rig's
+            value with ``lever_arm_prior_sigma`` [m] per axis); see :mod:`fgnav.ppk.lever_arm`.
         marginals: compute per-node sigmas.
         initial_position_sigma: prior 1-sigma of the first position [m].
         initial_velocity_sigma: prior 1-sigma of the first velocity [m/s].
@@ -71,6 +73,8 @@ class BatchOptions:
     snap_threshold_s: float = 0.1
     zupt: bool = True
     zupt_sigma: float = 0.01
+    estimate_lever_arm: bool = False
+    lever_arm_prior_sigma: float = 1.0
     lm: LmParams = field(default_factory=LmParams)
     second_stage: bool = True
     gnss_outlier_sigma: float = 4.0
@@ -153,7 +157,8 @@ def build_aiding(base: gtsam.NonlinearFactorGraph, meas: Measurements, rig: Rig,
                  node_of: dict[str, np.ndarray],
                  imu: ImuSamples, R_nodes: FloatArray, env: NavEnvironment,
                  gnss_scale: FloatArray | None = None, gnss_vel_scale: FloatArray | None = None,
-                 range_on: np.ndarray | None = None, angle_on: np.ndarray | None = None) -> AidingProblem:
+                 range_on: np.ndarray | None = None, angle_on: np.ndarray | None = None,
+                 l_key: int | None = None) -> AidingProblem:
     """Add the GNSS position factors to a copy of ``base`` and build the vectorized blocks.
 
     Args:
@@ -161,6 +166,7 @@ def build_aiding(base: gtsam.NonlinearFactorGraph, meas: Measurements, rig: Rig,
         gnss_vel_scale: (N,) likewise for GNSS velocity.
         range_on: (M,) station range factors kept (second stage), in :class:`StationRows` order.
         angle_on: (M,) station angle factors kept.
+        l_key: key of the lever-arm variable when it is estimated.
     """
     graph = gtsam.NonlinearFactorGraph(base)
     g = meas.gnss
@@ -181,7 +187,7 @@ def build_aiding(base: gtsam.NonlinearFactorGraph, meas: Measurements, rig: Rig,
             sig = g.sigma_p[src]
         pos = GnssPositionRows(x_keys=np.array([X(int(n)) for n in nodes[ok]], dtype=np.uint64), g_keys=g_keys,
                                z=g.enu_p[src], sigma=sig, lever=lever, loss=rig.gnss.robust, source=src,
-                               scale=scale[src])
+                               scale=scale[src], l_key=l_key)
         if g.enu_v is not None and g.sigma_v is not None:
             ok = nodes >= 0
             n_ok = nodes[ok]
@@ -191,7 +197,7 @@ def build_aiding(base: gtsam.NonlinearFactorGraph, meas: Measurements, rig: Rig,
                 x_keys=np.array([X(int(n)) for n in n_ok], dtype=np.uint64),
                 v_keys=np.array([V(int(n)) for n in n_ok], dtype=np.uint64),
                 z=g.enu_v[ok], sigma=g.sigma_v[ok], lever_velocity_body=np.cross(w_nb, lever),
-                loss=rig.gnss.robust,
+                loss=rig.gnss.robust, omega_body=w_nb, l_key=l_key,
                 scale=np.ones(int(ok.sum())) if gnss_vel_scale is None else gnss_vel_scale)
     stations = None
     if meas.tracks:
@@ -296,7 +302,15 @@ def solve_batch(flight: Flight, rig: Rig, options: BatchOptions | None = None) -
     for i, pim in enumerate(pims):
         base.add(gtsam.CombinedImuFactor(X(i), V(i), X(i + 1), V(i + 1), B(i), B(i + 1), pim))
 
-    problem = build_aiding(base, meas, rig, t_nodes, node_of, imu, R_init, env)
+    l_key = None
+    if opts.estimate_lever_arm:
+        if meas.gnss is None:
+            raise SolverError("the lever arm cannot be estimated: the flight has no GNSS")
+        l_key = L(0)
+        values.insert(l_key, np.array(rig.gnss.lever_arm, float))
+        base.add(gtsam.PriorFactorPoint3(l_key, np.array(rig.gnss.lever_arm, float),
+                                         noise_model(np.full(3, opts.lever_arm_prior_sigma))))
+    problem = build_aiding(base, meas, rig, t_nodes, node_of, imu, R_init, env, l_key=l_key)
     if problem.gnss_pos is not None and problem.gnss_pos.g_keys is not None:
         for k in problem.gnss_pos.g_keys:
             values.insert(int(k), np.zeros(3))
@@ -326,9 +340,14 @@ def solve_batch(flight: Flight, rig: Rig, options: BatchOptions | None = None) -
     Vv = np.array([vals.atVector(V(i)) for i in range(n)])
     bias = np.array([vals.atConstantBias(B(i)).vector() for i in range(n)])
     sp = sv = sa = None
+    if opts.estimate_lever_arm:
+        diag["lever_arm"] = np.asarray(vals.atVector(L(0))).copy()
     if opts.marginals:
         t5 = time.perf_counter()
-        sp, sv, sa = node_sigmas(linearize(problem.graph, problem.blocks, vals), vals, n, Rm)
+        marg = gtsam.Marginals(linearize(problem.graph, problem.blocks, vals), vals)
+        sp, sv, sa = node_sigmas(marg, n, Rm)
+        if opts.estimate_lever_arm:
+            diag["lever_arm_cov"] = marg.marginalCovariance(L(0))
         timings["marginals"] = time.perf_counter() - t5
     timings["total"] = time.perf_counter() - t0
     traj = Trajectory(
@@ -366,7 +385,9 @@ def second_stage(problem: AidingProblem, res1: LmResult, base: gtsam.NonlinearFa
         or diag.get("angle_removed")
     if not changed:
         return problem, res1, diag
-    problem = build_aiding(base, meas, rig, t_nodes, node_of, imu, R_init, env, gnss_scale, vel_scale, range_on, angle_on)
+    l_key = problem.gnss_pos.l_key if problem.gnss_pos is not None else None
+    problem = build_aiding(base, meas, rig, t_nodes, node_of, imu, R_init, env, gnss_scale, vel_scale, range_on,
+                           angle_on, l_key=l_key)
     res2 = optimize(problem.graph, v1, opts.lm, None, problem.blocks)
     diag["stage2_iterations"] = res2.iterations
     logger.info("batch stage 2: %d GNSS epochs down-weighted, %d ranges and %d angle pairs removed",
@@ -374,10 +395,8 @@ def second_stage(problem: AidingProblem, res1: LmResult, base: gtsam.NonlinearFa
     return problem, res2, diag
 
 
-def node_sigmas(gfg: gtsam.GaussianFactorGraph, values: gtsam.Values, n: int, R: FloatArray
-                ) -> tuple[FloatArray, FloatArray, FloatArray]:
+def node_sigmas(m: gtsam.Marginals, n: int, R: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Per-node 1-sigma of ENU position, velocity and body-axis attitude from gtsam's marginals."""
-    m = gtsam.Marginals(gfg, values)
     sp = np.empty((n, 3))
     sv = np.empty((n, 3))
     sa = np.empty((n, 3))

@@ -57,6 +57,13 @@ def _skew_rows(v: Array3) -> FloatArray:
                      np.stack([-v[:, 1], v[:, 0], z], -1)], 1)
 
 
+def _jacobian_factor(terms: list[tuple[int, FloatArray]], b: FloatArray, model: gtsam.noiseModel.Base
+                     ) -> gtsam.JacobianFactor:
+    """A JacobianFactor on one to three keys."""
+    flat: list[object] = [x for kA in terms for x in kA]
+    return gtsam.JacobianFactor(*flat, b, model)
+
+
 def pose_arrays(values: gtsam.Values, keys: np.ndarray) -> tuple[FloatArray, Array3]:
     """Rotations (K, 3, 3) and translations (K, 3) of the Pose3 values at ``keys``."""
     M = np.array([values.atPose3(int(k)).matrix() for k in keys]) if len(keys) else np.zeros((0, 4, 4))
@@ -215,6 +222,8 @@ class GnssVelocityRows:
         lever_velocity_body: (M, 3) ``w_nb x l`` at each epoch (gyro-measured, fixed) [m/s].
         loss: robust loss.
         scale: (M,) sigma multiplier (second-stage down-weighting).
+        omega_body: (M, 3) gyro body rate ``w_nb`` [rad/s]; needed with ``l_key``.
+        l_key: key of a lever-arm variable to estimate (then ``w x l`` is recomputed), or None.
     """
 
     x_keys: np.ndarray
@@ -224,16 +233,25 @@ class GnssVelocityRows:
     lever_velocity_body: Array3
     loss: RobustLoss | None
     scale: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    omega_body: Array3 | None = None
+    l_key: int | None = None
 
     def __post_init__(self) -> None:
         if len(self.scale) != len(self.x_keys):
             self.scale = np.ones(len(self.x_keys))
-        self._skew_c = _skew_rows(self.lever_velocity_body)
+        if self.l_key is not None and self.omega_body is None:
+            raise ValueError("GnssVelocityRows: omega_body is needed to estimate the lever arm")
+
+    def _c(self, values: gtsam.Values) -> Array3:
+        if self.l_key is None:
+            return self.lever_velocity_body
+        assert self.omega_body is not None
+        return np.cross(self.omega_body, np.asarray(values.atVector(self.l_key)))
 
     def _res(self, values: gtsam.Values) -> tuple[FloatArray, FloatArray]:
         R, _ = pose_arrays(values, self.x_keys)
         v = np.array([values.atVector(int(k)) for k in self.v_keys]).reshape(-1, 3)
-        e = v + np.einsum("nij,nj->ni", R, self.lever_velocity_body) - self.z
+        e = v + np.einsum("nij,nj->ni", R, self._c(values)) - self.z
         return e / (self.sigma * self.scale[:, None]), R
 
     def norms(self, values: gtsam.Values) -> FloatArray:
@@ -253,13 +271,17 @@ class GnssVelocityRows:
         sw = np.sqrt(w)[:, None]
         inv_s = 1.0 / (self.sigma * self.scale[:, None])
         A_x = np.zeros((len(r), 3, 6))
-        A_x[:, :, :3] = -R @ self._skew_c
+        A_x[:, :, :3] = -R @ _skew_rows(self._c(values))
         A_x *= (inv_s * sw)[:, :, None]
         A_v = np.einsum("ni,ij->nij", inv_s * sw, np.eye(3))
         b = -r * sw
         unit = gtsam.noiseModel.Unit.Create(3)
-        return [gtsam.JacobianFactor(int(kx), A_x[i], int(kv), A_v[i], b[i], unit)
-                for i, (kx, kv) in enumerate(zip(self.x_keys, self.v_keys, strict=True))]
+        terms: list[tuple[np.ndarray, FloatArray]] = [(self.x_keys, A_x), (self.v_keys, A_v)]
+        if self.l_key is not None:
+            assert self.omega_body is not None
+            A_l = R @ _skew_rows(self.omega_body) * (inv_s * sw)[:, :, None]  # d(R (w x l))/dl = R [w]x
+            terms.append((np.full(len(r), self.l_key, dtype=np.uint64), A_l))
+        return [_jacobian_factor([(int(k[i]), A[i]) for k, A in terms], b[i], unit) for i in range(len(r))]
 
 
 @dataclass
@@ -278,6 +300,7 @@ class GnssPositionRows:
         loss: robust loss.
         scale: (M,) sigma multiplier (second-stage down-weighting).
         source: (M,) GNSS epoch index of each row.
+        l_key: key of a lever-arm variable (Point3) to estimate, or None to use ``lever``.
     """
 
     x_keys: np.ndarray
@@ -288,15 +311,18 @@ class GnssPositionRows:
     loss: RobustLoss | None
     source: np.ndarray
     scale: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    l_key: int | None = None
 
     def __post_init__(self) -> None:
         if len(self.scale) != len(self.x_keys):
             self.scale = np.ones(len(self.x_keys))
-        self._skew_l = _skew_rows(np.tile(self.lever, (1, 1)))[0]
+
+    def _lever(self, values: gtsam.Values) -> FloatArray:
+        return np.asarray(values.atVector(self.l_key)) if self.l_key is not None else np.asarray(self.lever)
 
     def _res(self, values: gtsam.Values) -> tuple[FloatArray, FloatArray]:
         R, t = pose_arrays(values, self.x_keys)
-        e = t + R @ self.lever - self.z
+        e = t + R @ self._lever(values) - self.z
         if self.g_keys is not None:
             e += np.array([values.atVector(int(k)) for k in self.g_keys]).reshape(-1, 3)
         return e / (self.sigma * self.scale[:, None]), R
@@ -317,16 +343,17 @@ class GnssPositionRows:
         _, w = robust_rho_weight(np.linalg.norm(r, axis=1), self.loss)
         ws = (np.sqrt(w)[:, None] / (self.sigma * self.scale[:, None]))
         A_x = np.empty((len(r), 3, 6))
-        A_x[:, :, :3] = -R @ self._skew_l
+        A_x[:, :, :3] = -R @ _skew_rows(self._lever(values)[None])[0]
         A_x[:, :, 3:] = R
         A_x *= ws[:, :, None]
         b = -r * np.sqrt(w)[:, None]
         unit = gtsam.noiseModel.Unit.Create(3)
-        if self.g_keys is None:
-            return [gtsam.JacobianFactor(int(k), A_x[i], b[i], unit) for i, k in enumerate(self.x_keys)]
-        A_g = np.einsum("ni,ij->nij", ws, np.eye(3))
-        return [gtsam.JacobianFactor(int(kx), A_x[i], int(kg), A_g[i], b[i], unit)
-                for i, (kx, kg) in enumerate(zip(self.x_keys, self.g_keys, strict=True))]
+        terms: list[tuple[np.ndarray, FloatArray]] = [(self.x_keys, A_x)]
+        if self.g_keys is not None:
+            terms.append((self.g_keys, np.einsum("ni,ij->nij", ws, np.eye(3))))
+        if self.l_key is not None:
+            terms.append((np.full(len(r), self.l_key, dtype=np.uint64), R * ws[:, :, None]))
+        return [_jacobian_factor([(int(k[i]), A[i]) for k, A in terms], b[i], unit) for i in range(len(r))]
 
 
 @dataclass
