@@ -1,0 +1,180 @@
+# SPDX-License-Identifier: BSD-3-Clause
+# Copyright the fgnav developers
+"""MCAP files through the ``mcap`` library: ``ros1``, ``cdr`` (ROS 2) and ``json`` encodings.
+
+The file is read in one streaming pass (:class:`mcap.stream_reader.StreamReader`), so files
+without a summary section, or truncated ones (``allow_partial``), are read too. Only the
+payloads of the chosen topics are kept; the other topics contribute their log times to the
+summary. Protobuf channels are listed but not decoded.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import re
+from collections.abc import Callable
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
+
+import numpy as np
+
+from fgnav.errors import LogFormatError
+from fgnav.io.raw import ImportOptions, RawLog, RawStream, Role, TopicInfo, norm_msgtype
+from fgnav.io.rosmsg import TRACK_FIELDS, imu_frame, rows_from_messages, track_mapping
+from fgnav.io.topics import Candidate, assign_roles
+
+logger = logging.getLogger(__name__)
+
+
+def _schema_fields(schema: Any) -> tuple[str, ...]:
+    if schema is None:
+        return ()
+    text = schema.data.decode("utf-8", "replace") if isinstance(schema.data, bytes | bytearray) else ""
+    if schema.encoding == "jsonschema":
+        try:
+            return tuple(json.loads(text).get("properties", {}))
+        except (json.JSONDecodeError, AttributeError):
+            return ()
+    main = re.split(r"^=+$", text, maxsplit=1, flags=re.M)[0]
+    names = re.findall(r"^\s*[\w/\[\]<=]+\s+(\w+)\s*(?:#.*)?$", main, flags=re.M)
+    return tuple(n for n in names if n in TRACK_FIELDS) or tuple(names)
+
+
+def _summary(f: Any) -> dict[int, int] | None:
+    from mcap.exceptions import McapError
+    from mcap.reader import make_reader
+
+    try:
+        summary = make_reader(f).get_summary()
+    except (McapError, OSError, ValueError, KeyError, EOFError, AssertionError):
+        return None
+    finally:
+        f.seek(0)
+    if summary is None or summary.statistics is None:
+        return None
+    return dict(summary.statistics.channel_message_counts)
+
+
+def _decoder(encoding: str, schema: Any) -> Callable[[bytes], Any] | None:
+    if encoding == "json":
+        def dec(data: bytes) -> Any:
+            return json.loads(data, object_hook=lambda d: SimpleNamespace(**d))
+        return dec
+    if encoding == "ros1":
+        from mcap_ros1.decoder import DecoderFactory as Ros1Factory
+
+        return Ros1Factory().decoder_for(encoding, schema)
+    if encoding == "cdr":
+        from mcap_ros2.decoder import DecoderFactory as Ros2Factory
+
+        return Ros2Factory().decoder_for(encoding, schema)
+    return None
+
+
+def read_mcap(path: Path, opts: ImportOptions) -> RawLog:
+    """Read an MCAP file into a :class:`RawLog`.
+
+    Args:
+        path: the ``.mcap`` file.
+        opts: topic overrides, track mappings, ``allow_partial``.
+
+    Raises:
+        LogFormatError: not an MCAP file, truncated/corrupt (unless ``allow_partial``), or a
+            message of a chosen topic that does not decode.
+    """
+    from mcap.exceptions import McapError
+    from mcap.records import Channel, Message, Schema
+    from mcap.stream_reader import StreamReader
+
+    errors = (McapError, OSError, ValueError, KeyError, EOFError, AssertionError, IndexError)
+    schemas: dict[int, Any] = {}
+    channels: dict[int, Any] = {}
+    stamps: dict[int, list[int]] = {}
+    raws: dict[int, list[bytes]] = {}
+    roles: dict[int, Role] = {}
+    partial: str | None = None
+    n = 0
+    with open(path, "rb") as f:
+        counts = _summary(f)
+        try:
+            for rec in StreamReader(f, skip_magic=False).records:
+                if isinstance(rec, Schema):
+                    schemas[rec.id] = rec
+                elif isinstance(rec, Channel):
+                    channels[rec.id] = rec
+                    stamps.setdefault(rec.id, [])
+                elif isinstance(rec, Message):
+                    if rec.channel_id not in channels:
+                        raise LogFormatError(f"{path}: message {n} refers to unknown channel {rec.channel_id}")
+                    if not roles and n == 0:
+                        roles = _roles(path, channels, schemas, counts, opts)
+                    stamps[rec.channel_id].append(rec.log_time)
+                    if rec.channel_id in roles:
+                        raws.setdefault(rec.channel_id, []).append(rec.data)
+                    n += 1
+        except errors as err:
+            detail = f"{type(err).__name__}: {err}" if str(err) else type(err).__name__
+            if n == 0 and not channels:
+                raise LogFormatError(f"{path}: not a readable MCAP file ({detail})") from err
+            if not opts.allow_partial:
+                raise LogFormatError(f"{path}: message {n}: the file is truncated or corrupt ({detail}); "
+                                     f"use --allow-partial to keep the {n} messages read") from err
+            partial = f"read stopped after {n} messages ({detail})"
+            logger.warning("%s: %s", path, partial)
+    if not roles:
+        roles = _roles(path, channels, schemas, counts, opts)
+    streams = [_decode(path, channels[cid], schemas.get(channels[cid].schema_id), role, raws.get(cid, []),
+                       np.asarray(stamps[cid], np.int64), opts) for cid, role in roles.items()]
+    topics = [TopicInfo(c.topic, _type(c, schemas), np.asarray(stamps[cid], np.int64), roles.get(cid))
+              for cid, c in channels.items()]
+    profile = "ros2" if any(c.message_encoding == "cdr" for c in channels.values()) else "ros1" if any(
+        c.message_encoding == "ros1" for c in channels.values()) else "json"
+    return RawLog(path=str(path), format=f"mcap-{profile}", time_scale="unix", streams=streams, topics=topics,
+                  partial=partial, notes=["read with mcap (streaming); schemas from the file"])
+
+
+def _type(channel: Any, schemas: dict[int, Any]) -> str:
+    s = schemas.get(channel.schema_id)
+    return norm_msgtype(s.name) if s is not None else "(no schema)"
+
+
+def _roles(path: Path, channels: dict[int, Any], schemas: dict[int, Any], counts: dict[int, int] | None,
+           opts: ImportOptions) -> dict[int, Role]:
+    cands = [Candidate(c.topic, _type(c, schemas), (counts or {}).get(cid, 1),
+                       _schema_fields(schemas.get(c.schema_id))) for cid, c in channels.items()]
+    by_topic = assign_roles(cands, opts, path=str(path))
+    return {cid: by_topic[c.topic] for cid, c in channels.items() if c.topic in by_topic}
+
+
+def _decode(path: Path, channel: Any, schema: Any, role: Role, raws: list[bytes], recv: np.ndarray,
+            opts: ImportOptions) -> RawStream:
+    topic, enc = channel.topic, channel.message_encoding
+    msgtype = norm_msgtype(schema.name) if schema is not None else "(no schema)"
+    try:
+        dec = _decoder(enc, schema)
+    except Exception as err:  # the decoder factories raise assorted errors on bad schemas
+        raise LogFormatError(f"{path}: topic {topic}: cannot build a {enc} decoder for {msgtype} "
+                             f"({type(err).__name__}: {err})") from err
+    if dec is None:
+        raise LogFormatError(f"{path}: topic {topic}: message encoding {enc!r} is not supported "
+                             f"(supported: ros1, cdr, json)")
+
+    def one(i: int, raw: bytes) -> Any:
+        try:
+            return dec(raw)
+        except Exception as err:  # decoders raise struct.error, IndexError, UnicodeDecodeError ...
+            raise LogFormatError(f"{path}: topic {topic} message {i}: cannot decode {msgtype} "
+                                 f"({type(err).__name__}: {err})") from err
+
+    df = None
+    if role is Role.IMU and raws and enc in ("ros1", "cdr"):
+        df = imu_frame(raws, recv, one(0, raws[0]), cdr=enc == "cdr")
+    if df is None:
+        mapping = track_mapping(msgtype, topic, opts.tracks) if role in (Role.LASER, Role.RADAR) else None
+        df = rows_from_messages(role, msgtype, topic, [one(i, r) for i, r in enumerate(raws)], recv,
+                                path=str(path), mapping=mapping)
+        if mapping is not None and mapping.station is not None:
+            df["station"] = mapping.station
+    return RawStream(role=role, source=topic, msgtype=msgtype, data=df)

@@ -1,0 +1,113 @@
+# SPDX-License-Identifier: BSD-3-Clause
+# Copyright the fgnav developers
+"""ROS 1 bags and ROS 2 bags (sqlite3 or mcap storage) through ``rosbags``' AnyReader.
+
+Message definitions come from the bag itself (ROS 1 connection headers, ROS 2 mcap schemas,
+rosbag2 >= v8 metadata); types a bag does not define fall back to the ROS 2 Humble typestore.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from fgnav.errors import LogFormatError
+from fgnav.io.raw import ImportOptions, RawLog, RawStream, Role, TopicInfo, norm_msgtype
+from fgnav.io.rosmsg import imu_frame, rows_from_messages, track_mapping
+from fgnav.io.topics import Candidate, assign_roles
+
+logger = logging.getLogger(__name__)
+
+
+def _fields(reader: Any, msgtype: str) -> tuple[str, ...]:
+    try:
+        return tuple(name for name, _ in reader.typestore.fielddefs[msgtype][1])
+    except (KeyError, AttributeError, IndexError, TypeError):
+        return ()
+
+
+def read_rosbag(path: Path, opts: ImportOptions) -> RawLog:
+    """Read a ROS 1 ``.bag`` file or a ROS 2 bag folder into a :class:`RawLog`.
+
+    Args:
+        path: the ``.bag`` file, or the ROS 2 bag folder (with ``metadata.yaml``).
+        opts: topic overrides, track mappings, ``allow_partial``.
+
+    Raises:
+        LogFormatError: unreadable or truncated bag, or a message that does not decode.
+    """
+    from rosbags.highlevel import AnyReader, AnyReaderError
+    from rosbags.rosbag1 import ReaderError as Ros1Error
+    from rosbags.rosbag2 import ReaderError as Ros2Error
+    from rosbags.typesys import Stores, get_typestore
+
+    errors = (AnyReaderError, Ros1Error, Ros2Error, OSError, ValueError, KeyError, IndexError,
+              AssertionError, EOFError)
+    partial: str | None = None
+    try:
+        reader = AnyReader([path], default_typestore=get_typestore(Stores.ROS2_HUMBLE))
+        reader.open()
+    except errors as err:
+        raise LogFormatError(f"{path}: not a readable ROS bag ({type(err).__name__}: "
+                             f"{str(err).splitlines()[0] if str(err) else 'no detail'})") from err
+    try:
+        fmt = "ros2-bag" if reader.is2 else "ros1-bag"
+        conns = reader.connections
+        cands: dict[str, Candidate] = {}
+        for c in conns:
+            prev = cands.get(c.topic)
+            cands[c.topic] = Candidate(c.topic, c.msgtype, (prev.count if prev else 0) + c.msgcount,
+                                       _fields(reader, c.msgtype))
+        roles = assign_roles(list(cands.values()), opts, path=str(path))
+        raws: dict[str, list[bytes]] = {t: [] for t in roles}
+        stamps: dict[str, list[int]] = {t: [] for t in cands}
+        i = 0
+        try:
+            for i, (con, ts, raw) in enumerate(reader.messages()):
+                stamps[con.topic].append(ts)
+                if con.topic in raws:
+                    raws[con.topic].append(bytes(raw))
+        except errors as err:
+            msg = f"read stopped after {i} messages ({type(err).__name__}: {err})"
+            if not opts.allow_partial:
+                raise LogFormatError(f"{path}: message {i}: {msg.split('(', 1)[1][:-1]}; the bag is "
+                                     f"truncated or corrupt (use --allow-partial to keep what was read)"
+                                     ) from err
+            partial = msg
+            logger.warning("%s: %s", path, msg)
+        streams: list[RawStream] = []
+        for topic, role in roles.items():
+            msgtype = cands[topic].msgtype
+            recv = np.asarray(stamps[topic], np.int64)
+            streams.append(_decode(reader, path, topic, msgtype, role, raws[topic], recv, opts))
+        topics = [TopicInfo(t, norm_msgtype(c.msgtype), np.asarray(stamps[t], np.int64), roles.get(t))
+                  for t, c in cands.items()]
+        return RawLog(path=str(path), format=fmt, time_scale="unix", streams=streams, topics=topics,
+                      partial=partial, notes=[f"read with rosbags ({fmt}); message definitions from the bag "
+                                              f"where present, else ROS 2 Humble"])
+    finally:
+        reader.close()
+
+
+def _decode(reader: Any, path: Path, topic: str, msgtype: str, role: Role, raws: list[bytes],
+            recv: np.ndarray, opts: ImportOptions) -> RawStream:
+    def deser(i: int, raw: bytes) -> Any:
+        try:
+            return reader.deserialize(raw, msgtype)
+        except Exception as err:  # rosbags raises assorted errors on bad bytes or unknown types
+            raise LogFormatError(f"{path}: topic {topic} message {i}: cannot decode {msgtype} "
+                                 f"({type(err).__name__}: {err})") from err
+
+    df = None
+    if role is Role.IMU and raws:
+        df = imu_frame(raws, recv, deser(0, raws[0]), cdr=bool(reader.is2))
+    if df is None:
+        msgs = [deser(i, r) for i, r in enumerate(raws)]
+        mapping = track_mapping(msgtype, topic, opts.tracks) if role in (Role.LASER, Role.RADAR) else None
+        df = rows_from_messages(role, msgtype, topic, msgs, recv, path=str(path), mapping=mapping)
+        if mapping is not None and mapping.station is not None:
+            df["station"] = mapping.station
+    return RawStream(role=role, source=topic, msgtype=norm_msgtype(msgtype), data=df)
