@@ -112,7 +112,11 @@ def inspect_log(path: str | Path, *, extra: Sequence[str | Path] = (),
     tops = []
     for t in raw.topics:
         st = np.sort(t.stamps_ns)
-        n = len(st)
+        n = len(st) if t.count is None else t.count
+        if len(st) < n:  # stamps not read: count only
+            tops.append(TopicSummary(t.name, t.msgtype, n, float("nan"), float("nan"), float("nan"), 0,
+                                     float("nan"), t.role))
+            continue
         span = (st[-1] - st[0]) / 1e9 if n > 1 else 0.0
         dts = np.diff(st) / 1e9
         tops.append(TopicSummary(name=t.name, msgtype=t.msgtype, count=n,
@@ -121,8 +125,8 @@ def inspect_log(path: str | Path, *, extra: Sequence[str | Path] = (),
                                  end_s=st[-1] / 1e9 if n else float("nan"),
                                  gaps=len(gaps(st, max_gap_s=opts.max_gap_s)),
                                  max_gap_s=float(dts.max()) if n > 1 else 0.0, role=t.role))
-    starts = [t.start_s for t in tops if t.count]
-    ends = [t.end_s for t in tops if t.count]
+    starts = [t.start_s for t in tops if t.count and np.isfinite(t.start_s)]
+    ends = [t.end_s for t in tops if t.count and np.isfinite(t.end_s)]
     return LogSummary(path=raw.path, format=raw.format, time_scale=raw.time_scale, topics=tuple(tops),
                       start_s=min(starts, default=float("nan")), end_s=max(ends, default=float("nan")),
                       partial=raw.partial)

@@ -85,12 +85,14 @@ class TopicInfo:
         msgtype: message type (``sensor_msgs/Imu`` ...).
         stamps_ns: (N,) int64 log/receive stamps in the log's time scale [ns].
         role: the stream it feeds, or None if fgnav does not use it.
+        count: message count when the stamps were not read (DataFlash types fgnav skips).
     """
 
     name: str
     msgtype: str
     stamps_ns: NDArray[np.int64]
     role: Role | None = None
+    count: int | None = None
 
 
 @dataclass

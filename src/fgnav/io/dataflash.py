@@ -1,0 +1,141 @@
+# SPDX-License-Identifier: BSD-3-Clause
+# Copyright the fgnav developers
+"""ArduPilot DataFlash ``.bin`` logs through ``pymavlink``.
+
+- IMU: ``IMU`` records of instance ``imu_instance`` (field ``I``; older logs: ``IMU``, ``IMU2``,
+  ``IMU3`` message names): ``GyrX..Z`` [rad/s], ``AccX..Z`` [m/s^2], body FRD -> FLU, stamped by
+  ``TimeUS``. These are the *logged* samples (often 25-50 Hz), not the sensor rate.
+- GNSS: ``GPS`` (``Lat``, ``Lng`` deg, ``Alt`` m above mean sea level, ``Spd``, ``GCrs`` deg,
+  ``VZ`` down m/s, ``Status`` < 3 dropped) joined with ``GPA`` by ``TimeUS`` (``HAcc``, ``VAcc``,
+  ``SAcc`` 1-sigma; ``Und`` = MSL minus ellipsoidal height as ArduPilot logs it, so the
+  ellipsoidal height is ``Alt - Und`` when the log has it; else ``h`` stays MSL, noted).
+- Time scale ``ardupilot-boot`` (microseconds since boot); the GPS-time offset is recorded.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from fgnav.errors import LogFormatError
+from fgnav.frames import FLU_R_FRD
+from fgnav.io.raw import AccelUnit, GyroUnit, ImportOptions, RawLog, RawStream, Role, TopicInfo
+
+logger = logging.getLogger(__name__)
+
+GPS_EPOCH_UNIX_S = 315964800
+
+
+def read_dataflash(path: Path, opts: ImportOptions) -> RawLog:
+    """Read an ArduPilot DataFlash log into a :class:`RawLog`.
+
+    Args:
+        path: the ``.bin`` file.
+        opts: ``imu_instance``; ``topics`` may name ``IMU2`` etc. for old logs.
+
+    Raises:
+        LogFormatError: unreadable file, or no IMU records.
+    """
+    from pymavlink import DFReader
+
+    try:
+        reader = DFReader.DFReader_binary(str(path), zero_time_base=False)
+    except Exception as err:  # pymavlink raises assorted errors on bad headers
+        raise LogFormatError(f"{path}: not a readable DataFlash log ({type(err).__name__}: {err})") from err
+    counts = {reader.id_to_name[i]: int(c) for i, c in enumerate(reader.counts) if c and i in reader.id_to_name}
+    imu_name = opts.topics.get(Role.IMU, "IMU" if opts.imu_instance == 0 or "IMU2" not in counts
+                               else f"IMU{opts.imu_instance + 1}")
+    gps_name = opts.topics.get(Role.GNSS, "GPS")
+    for role, name in ((Role.IMU, imu_name), (Role.GNSS, gps_name)):
+        if role in opts.topics and name not in counts:
+            raise LogFormatError(f"{path}: message {name!r} given for {role.value} is not in the log "
+                                 f"(messages: {', '.join(sorted(counts))})")
+    wanted = [imu_name, gps_name, "GPA"]
+    rows: dict[str, list[dict[str, Any]]] = {n: [] for n in wanted}
+    n = 0
+    partial = None
+    try:
+        while True:
+            m = reader.recv_match(type=wanted)
+            if m is None:
+                break
+            rows[m.get_type()].append(m.to_dict())
+            n += 1
+    except Exception as err:  # a corrupt record: pymavlink raises struct.error, IndexError ...
+        if not opts.allow_partial:
+            raise LogFormatError(f"{path}: record {n}: cannot decode ({type(err).__name__}: {err}); use "
+                                 f"--allow-partial to keep the {n} records read") from err
+        partial = f"read stopped after {n} records ({type(err).__name__}: {err})"
+    imu = pd.DataFrame(rows[imu_name])
+    if "I" in imu.columns and imu_name == "IMU":
+        imu = imu.loc[imu["I"] == opts.imu_instance]
+    streams: list[RawStream] = []
+    topics: list[TopicInfo] = []
+    extra: dict[str, Any] = {}
+    try:
+        if len(imu):
+            acc = imu[["AccX", "AccY", "AccZ"]].to_numpy(float) @ FLU_R_FRD.T
+            gyr = imu[["GyrX", "GyrY", "GyrZ"]].to_numpy(float) @ FLU_R_FRD.T
+            df = pd.DataFrame({"stamp_ns": imu["TimeUS"].to_numpy(np.int64) * 1000, "ax": acc[:, 0],
+                               "ay": acc[:, 1], "az": acc[:, 2], "wx": gyr[:, 0], "wy": gyr[:, 1],
+                               "wz": gyr[:, 2], "msg_index": np.arange(len(imu))})
+            streams.append(RawStream(Role.IMU, f"{imu_name}[{opts.imu_instance}]", f"ardupilot/{imu_name}",
+                                     df, AccelUnit.MPS2, GyroUnit.RADPS,
+                                     [f"{imu_name} instance {opts.imu_instance}: GyrX..Z, AccX..Z; body FRD -> FLU"]))
+        gps = pd.DataFrame(rows[gps_name])
+        if "I" in gps.columns:
+            gps = gps.loc[gps["I"] == 0]
+        if len(gps):
+            streams.append(_gnss(gps, pd.DataFrame(rows["GPA"]), gps_name, extra))
+    except KeyError as err:
+        raise LogFormatError(f"{path}: message {imu_name}/{gps_name}: field {err} missing (expected the "
+                             f"ArduPilot layout)") from err
+    used = {s.msgtype.split("/")[1]: s.role for s in streams}
+    for name, c in sorted(counts.items()):
+        if name in rows and rows[name]:
+            st = np.asarray([r["TimeUS"] for r in rows[name] if "TimeUS" in r], np.int64) * 1000
+            topics.append(TopicInfo(name, f"ardupilot/{name}", st, used.get(name)))
+        else:
+            topics.append(TopicInfo(name, f"ardupilot/{name}", np.zeros(0, np.int64), None, count=c))
+    return RawLog(path=str(path), format="ardupilot-dataflash", time_scale="ardupilot-boot", streams=streams,
+                  topics=topics, partial=partial, extra=extra,
+                  notes=["read with pymavlink; stamps are TimeUS (microseconds since boot)"])
+
+
+def _gnss(gps: pd.DataFrame, gpa: pd.DataFrame, name: str, extra: dict[str, Any]) -> RawStream:
+    stamp = gps["TimeUS"].to_numpy(np.int64) * 1000
+    crs = np.deg2rad(gps["GCrs"].to_numpy(float))
+    spd = gps["Spd"].to_numpy(float)
+    df = pd.DataFrame({"stamp_ns": stamp, "lat": gps["Lat"].to_numpy(float), "lon": gps["Lng"].to_numpy(float),
+                       "h": gps["Alt"].to_numpy(float), "fix_ok": gps["Status"].to_numpy(int) >= 3,
+                       "ve": spd * np.sin(crs), "vn": spd * np.cos(crs), "vu": -gps["VZ"].to_numpy(float),
+                       "msg_index": np.arange(len(gps)), "fix_type": gps["Status"].to_numpy(int),
+                       "satellites_used": gps["NSats"].to_numpy(int)})
+    notes = ["GPS Lat/Lng/Alt; velocity from Spd, GCrs, VZ (down) -> ENU; Status < 3 dropped"]
+    if len(gpa):
+        if "I" in gpa.columns:
+            gpa = gpa.loc[gpa["I"] == 0]
+        acc = gpa.drop_duplicates("TimeUS").set_index("TimeUS")
+        idx = gps["TimeUS"].to_numpy()
+        get = lambda c: acc[c].reindex(idx).to_numpy(float) if c in acc.columns else np.full(len(idx), np.nan)  # noqa: E731
+        df["std_e"] = df["std_n"] = get("HAcc")
+        df["std_u"] = get("VAcc")
+        df["std_ve"] = df["std_vn"] = df["std_vu"] = get("SAcc")
+        und = get("Und")
+        if np.isfinite(und).any() and np.nanmax(np.abs(und)) > 0:
+            df["h"] = df["h"].to_numpy() - np.nan_to_num(und)
+            notes.append("h = Alt (MSL) - GPA.Und (Und = MSL - ellipsoid height, as ArduPilot logs it): ellipsoidal")
+        else:
+            notes.append("h is Alt above mean sea level: the log has no undulation, so it is NOT ellipsoidal")
+        notes.append("GPA HAcc/VAcc/SAcc as 1-sigma")
+    else:
+        notes.append("h is Alt above mean sea level (no GPA records)")
+    gps_s = gps["GWk"].to_numpy(float) * 604800 + gps["GMS"].to_numpy(float) * 1e-3
+    ok = gps["GWk"].to_numpy() > 0
+    if ok.any():
+        extra["gpst_minus_boot_s"] = float(np.median(gps_s[ok] - stamp[ok] * 1e-9))
+    return RawStream(Role.GNSS, name, f"ardupilot/{name}", df, notes=notes)

@@ -1,0 +1,152 @@
+# SPDX-License-Identifier: BSD-3-Clause
+# Copyright the fgnav developers
+"""PX4 ULog files through ``pyulog``.
+
+- IMU: ``sensor_combined`` (``gyro_rad``, ``accelerometer_m_s2``, averaged over the integration
+  interval and stamped at its end), or ``vehicle_imu`` (``delta_angle``/``delta_velocity``
+  increments divided by their ``*_dt``) when chosen with ``--topic imu=vehicle_imu``. Body FRD
+  -> FLU.
+- GNSS: ``vehicle_gps_position`` (else ``sensor_gps``): ``lat``/``lon`` 1e-7 deg (or
+  ``latitude_deg``/``longitude_deg``), ellipsoidal ``alt_ellipsoid`` mm, fixes with
+  ``fix_type < 3`` dropped, NED velocity -> ENU when ``vel_ned_valid``, ``eph``/``epv`` as the
+  horizontal/vertical 1-sigma and ``s_variance_m_s`` as the velocity 1-sigma.
+- Time scale ``px4-boot``: microseconds since boot; the GPS UTC offset is recorded.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from fgnav.errors import LogFormatError
+from fgnav.frames import FLU_R_FRD
+from fgnav.io.raw import AccelUnit, GyroUnit, ImportOptions, RawLog, RawStream, Role, TopicInfo
+
+logger = logging.getLogger(__name__)
+
+IMU_TOPICS = ("sensor_combined", "vehicle_imu")
+GNSS_TOPICS = ("vehicle_gps_position", "sensor_gps")
+
+
+def _vec(d: dict[str, np.ndarray], name: str) -> np.ndarray:
+    return np.column_stack([np.asarray(d[f"{name}[{i}]"], float) for i in range(3)])
+
+
+def _name(ds: Any) -> str:
+    return ds.name if ds.multi_id == 0 else f"{ds.name}[{ds.multi_id}]"
+
+
+def _imu(ds: Any) -> tuple[pd.DataFrame, list[str]]:
+    d = ds.data
+    stamp = np.asarray(d["timestamp"], np.int64) * 1000
+    if ds.name == "sensor_combined":
+        gyro, acc = _vec(d, "gyro_rad"), _vec(d, "accelerometer_m_s2")
+        notes = ["sensor_combined: gyro_rad, accelerometer_m_s2; body FRD -> FLU"]
+    else:
+        da_dt = np.asarray(d["delta_angle_dt"], float) * 1e-6
+        dv_dt = np.asarray(d["delta_velocity_dt"], float) * 1e-6
+        with np.errstate(divide="ignore", invalid="ignore"):
+            gyro = _vec(d, "delta_angle") / da_dt[:, None]
+            acc = _vec(d, "delta_velocity") / dv_dt[:, None]
+        if "timestamp_sample" in d:
+            stamp = np.asarray(d["timestamp_sample"], np.int64) * 1000
+        notes = ["vehicle_imu: increments divided by delta_*_dt into rates; body FRD -> FLU"]
+    gyro, acc = gyro @ FLU_R_FRD.T, acc @ FLU_R_FRD.T
+    df = pd.DataFrame({"stamp_ns": stamp, "ax": acc[:, 0], "ay": acc[:, 1], "az": acc[:, 2],
+                       "wx": gyro[:, 0], "wy": gyro[:, 1], "wz": gyro[:, 2]})
+    return df, notes
+
+
+def _gnss(ds: Any) -> pd.DataFrame:
+    d = ds.data
+    if "latitude_deg" in d:
+        lat, lon = np.asarray(d["latitude_deg"], float), np.asarray(d["longitude_deg"], float)
+        h = np.asarray(d.get("altitude_ellipsoid_m", d.get("altitude_msl_m")), float)
+    else:
+        lat, lon = np.asarray(d["lat"], float) * 1e-7, np.asarray(d["lon"], float) * 1e-7
+        h = np.asarray(d["alt_ellipsoid"] if "alt_ellipsoid" in d else d["alt"], float) * 1e-3
+    vel_ok = np.asarray(d.get("vel_ned_valid", np.ones(len(lat))), bool)
+    nan = np.full(len(lat), np.nan)
+    df = pd.DataFrame({"stamp_ns": np.asarray(d["timestamp"], np.int64) * 1000, "lat": lat, "lon": lon, "h": h,
+                       "fix_ok": np.asarray(d["fix_type"], int) >= 3,
+                       "std_e": np.asarray(d["eph"], float), "std_n": np.asarray(d["eph"], float),
+                       "std_u": np.asarray(d["epv"], float)})
+    if "vel_n_m_s" in d:
+        df["ve"] = np.where(vel_ok, np.asarray(d["vel_e_m_s"], float), nan)
+        df["vn"] = np.where(vel_ok, np.asarray(d["vel_n_m_s"], float), nan)
+        df["vu"] = np.where(vel_ok, -np.asarray(d["vel_d_m_s"], float), nan)
+        s = np.asarray(d.get("s_variance_m_s", nan), float)
+        df["std_ve"], df["std_vn"], df["std_vu"] = s, s, s
+    df["fix_type"] = np.asarray(d["fix_type"], int)
+    df["satellites_used"] = np.asarray(d.get("satellites_used", np.zeros(len(lat))), int)
+    return df
+
+
+def read_ulog(path: Path, opts: ImportOptions) -> RawLog:
+    """Read a PX4 ULog file into a :class:`RawLog`.
+
+    Args:
+        path: the ``.ulg`` file.
+        opts: ``topics`` may name the IMU/GNSS message (``vehicle_imu``, ``sensor_gps``);
+            ``imu_instance`` picks a multi-instance topic.
+
+    Raises:
+        LogFormatError: unreadable file, corruption (unless ``allow_partial``), or a missing field.
+    """
+    from pyulog import ULog
+
+    try:
+        ulog = ULog(str(path))
+    except Exception as err:  # pyulog raises bare Exceptions, struct.error, IndexError ...
+        raise LogFormatError(f"{path}: not a readable ULog file ({type(err).__name__}: {err})") from err
+    partial = None
+    if getattr(ulog, "file_corruption", False):
+        if not opts.allow_partial:
+            raise LogFormatError(f"{path}: the ULog file is corrupt or truncated (pyulog reported "
+                                 f"file corruption); use --allow-partial to keep what was read")
+        partial = "pyulog reported file corruption; the readable part was used"
+    by_name = {_name(ds): ds for ds in ulog.data_list}
+    chosen: dict[Role, Any] = {}
+    for role, names in ((Role.IMU, IMU_TOPICS), (Role.GNSS, GNSS_TOPICS)):
+        want = opts.topics.get(role)
+        if want is not None:
+            if want not in by_name:
+                raise LogFormatError(f"{path}: message {want!r} given for {role.value} is not in the log "
+                                     f"(messages: {', '.join(sorted(by_name))})")
+            chosen[role] = by_name[want]
+            continue
+        for n in names:
+            inst = f"{n}[{opts.imu_instance}]" if role is Role.IMU and opts.imu_instance else n
+            if inst in by_name and len(by_name[inst].data["timestamp"]):
+                chosen[role] = by_name[inst]
+                break
+    streams = []
+    try:
+        for role, ds in chosen.items():
+            if role is Role.IMU:
+                df, notes = _imu(ds)
+                streams.append(RawStream(role, _name(ds), f"px4/{ds.name}", df, AccelUnit.MPS2, GyroUnit.RADPS,
+                                         notes))
+            else:
+                streams.append(RawStream(role, _name(ds), f"px4/{ds.name}", _gnss(ds),
+                                         notes=["fix_type < 3 dropped; NED velocity -> ENU; eph/epv as sigmas"]))
+    except KeyError as err:
+        raise LogFormatError(f"{path}: message {_name(ds)}: field {err} missing (expected the PX4 "
+                             f"{ds.name} layout)") from err
+    extra: dict[str, Any] = {}
+    gps = chosen.get(Role.GNSS)
+    if gps is not None and "time_utc_usec" in gps.data:
+        utc = np.asarray(gps.data["time_utc_usec"], np.int64)
+        ok = utc > 0
+        if ok.any():
+            off = np.median(utc[ok] - np.asarray(gps.data["timestamp"], np.int64)[ok]) * 1e-6
+            extra["utc_minus_boot_s"] = float(off)
+    roles = {_name(ds): r for r, ds in chosen.items()}
+    topics = [TopicInfo(n, f"px4/{ds.name}", np.asarray(ds.data["timestamp"], np.int64) * 1000, roles.get(n))
+              for n, ds in by_name.items()]
+    return RawLog(path=str(path), format="px4-ulog", time_scale="px4-boot", streams=streams, topics=topics,
+                  partial=partial, notes=["read with pyulog; stamps are microseconds since boot"], extra=extra)
