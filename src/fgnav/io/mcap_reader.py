@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from fgnav.errors import LogFormatError
-from fgnav.io.raw import ImportOptions, RawLog, RawStream, Role, TopicInfo, norm_msgtype
+from fgnav.io.raw import AccelUnit, GyroUnit, ImportOptions, RawLog, RawStream, Role, TopicInfo, norm_msgtype
 from fgnav.io.rosmsg import TRACK_FIELDS, imu_frame, rows_from_messages, track_mapping
 from fgnav.io.topics import Candidate, assign_roles
 
@@ -177,4 +177,5 @@ def _decode(path: Path, channel: Any, schema: Any, role: Role, raws: list[bytes]
                                 path=str(path), mapping=mapping)
         if mapping is not None and mapping.station is not None:
             df["station"] = mapping.station
-    return RawStream(role=role, source=topic, msgtype=msgtype, data=df)
+    return RawStream(role=role, source=topic, msgtype=msgtype, data=df, accel_unit=AccelUnit.AUTO,
+                     gyro_unit=GyroUnit.AUTO)

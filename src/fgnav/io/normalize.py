@@ -234,8 +234,7 @@ def _sigmas(df: pd.DataFrame, prefix: str, defaults: tuple[float, float, float],
         var, std = f"var_{ax}", f"std_{ax}"
         if var in df.columns:
             v = df[var].to_numpy(float)
-            with np.errstate(invalid="ignore"):
-                s = np.where(v > 0, np.sqrt(np.abs(v)), np.where(np.isnan(v), np.nan, -1.0))
+            s = np.sign(v) * np.sqrt(np.abs(v))  # a negative variance stays negative: flagged below
             df = df.assign(**{std: s}).drop(columns=[var])
         if std not in df.columns:
             continue

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from fgnav.errors import LogFormatError
-from fgnav.io.raw import ImportOptions, RawLog, RawStream, Role, TopicInfo, norm_msgtype
+from fgnav.io.raw import AccelUnit, GyroUnit, ImportOptions, RawLog, RawStream, Role, TopicInfo, norm_msgtype
 from fgnav.io.rosmsg import imu_frame, rows_from_messages, track_mapping
 from fgnav.io.topics import Candidate, assign_roles
 
@@ -51,8 +51,16 @@ def read_rosbag(path: Path, opts: ImportOptions) -> RawLog:
         reader = AnyReader([path], default_typestore=get_typestore(Stores.ROS2_HUMBLE))
         reader.open()
     except errors as err:
+        mcaps = sorted(path.glob("*.mcap")) if path.is_dir() else []
+        if opts.allow_partial and len(mcaps) == 1:
+            # rosbags needs the MCAP summary; the streaming MCAP reader can salvage a truncated file
+            from fgnav.io.mcap_reader import read_mcap
+
+            logger.warning("%s: %s; reading %s sequentially", path, err, mcaps[0].name)
+            return read_mcap(mcaps[0], opts)
+        hint = " (use --allow-partial to read what is left)" if mcaps else ""
         raise LogFormatError(f"{path}: not a readable ROS bag ({type(err).__name__}: "
-                             f"{str(err).splitlines()[0] if str(err) else 'no detail'})") from err
+                             f"{str(err).splitlines()[0] if str(err) else 'no detail'}){hint}") from err
     try:
         fmt = "ros2-bag" if reader.is2 else "ros1-bag"
         conns = reader.connections
@@ -110,4 +118,6 @@ def _decode(reader: Any, path: Path, topic: str, msgtype: str, role: Role, raws:
         df = rows_from_messages(role, msgtype, topic, msgs, recv, path=str(path), mapping=mapping)
         if mapping is not None and mapping.station is not None:
             df["station"] = mapping.station
-    return RawStream(role=role, source=topic, msgtype=norm_msgtype(msgtype), data=df)
+    # REP-103 says SI; AUTO lets the static-segment check catch drivers that publish g or deg/s
+    return RawStream(role=role, source=topic, msgtype=norm_msgtype(msgtype), data=df, accel_unit=AccelUnit.AUTO,
+                     gyro_unit=GyroUnit.AUTO)
