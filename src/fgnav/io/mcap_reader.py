@@ -42,19 +42,17 @@ def _schema_fields(schema: Any) -> tuple[str, ...]:
     return tuple(n for n in names if n in TRACK_FIELDS) or tuple(names)
 
 
-def _summary(f: Any) -> dict[int, int] | None:
+def _summary(f: Any) -> Any:
     from mcap.exceptions import McapError
     from mcap.reader import make_reader
 
     try:
         summary = make_reader(f).get_summary()
-    except (McapError, OSError, ValueError, KeyError, EOFError, AssertionError):
+    except (McapError, OSError, ValueError, KeyError, EOFError, AssertionError, IndexError):
         return None
     finally:
         f.seek(0)
-    if summary is None or summary.statistics is None:
-        return None
-    return dict(summary.statistics.channel_message_counts)
+    return summary
 
 
 def _decoder(encoding: str, schema: Any) -> Callable[[bytes], Any] | None:
@@ -84,7 +82,7 @@ def read_mcap(path: Path, opts: ImportOptions) -> RawLog:
         LogFormatError: not an MCAP file, truncated/corrupt (unless ``allow_partial``), or a
             message of a chosen topic that does not decode.
     """
-    from mcap.exceptions import McapError
+    from mcap.exceptions import EndOfFile, McapError
     from mcap.records import Channel, Message, Schema
     from mcap.stream_reader import StreamReader
 
@@ -97,19 +95,26 @@ def read_mcap(path: Path, opts: ImportOptions) -> RawLog:
     partial: str | None = None
     n = 0
     with open(path, "rb") as f:
-        counts = _summary(f)
+        summary = _summary(f)
+        if summary is not None and summary.channels:
+            # the summary lists every channel up front: choose the busiest topic per role
+            counts = dict(summary.statistics.channel_message_counts) if summary.statistics else None
+            roles = _roles(path, dict(summary.channels), dict(summary.schemas), counts, opts)
         try:
             for rec in StreamReader(f, skip_magic=False).records:
                 if isinstance(rec, Schema):
                     schemas[rec.id] = rec
                 elif isinstance(rec, Channel):
+                    if rec.id not in channels and summary is None:
+                        # no summary (truncated or streamed file): first channel of each role wins
+                        new = _roles(path, {**channels, rec.id: rec}, schemas, None, opts)
+                        if rec.id in new and new[rec.id] not in roles.values():
+                            roles[rec.id] = new[rec.id]
                     channels[rec.id] = rec
                     stamps.setdefault(rec.id, [])
                 elif isinstance(rec, Message):
                     if rec.channel_id not in channels:
                         raise LogFormatError(f"{path}: message {n} refers to unknown channel {rec.channel_id}")
-                    if not roles and n == 0:
-                        roles = _roles(path, channels, schemas, counts, opts)
                     stamps[rec.channel_id].append(rec.log_time)
                     if rec.channel_id in roles:
                         raws.setdefault(rec.channel_id, []).append(rec.data)
@@ -117,14 +122,15 @@ def read_mcap(path: Path, opts: ImportOptions) -> RawLog:
         except errors as err:
             detail = f"{type(err).__name__}: {err}" if str(err) else type(err).__name__
             if n == 0 and not channels:
-                raise LogFormatError(f"{path}: not a readable MCAP file ({detail})") from err
+                why = "truncated before its first complete chunk" if isinstance(err, EOFError | EndOfFile) else \
+                    "not a readable MCAP file"
+                raise LogFormatError(f"{path}: {why} ({detail})") from err
             if not opts.allow_partial:
                 raise LogFormatError(f"{path}: message {n}: the file is truncated or corrupt ({detail}); "
                                      f"use --allow-partial to keep the {n} messages read") from err
             partial = f"read stopped after {n} messages ({detail})"
             logger.warning("%s: %s", path, partial)
-    if not roles:
-        roles = _roles(path, channels, schemas, counts, opts)
+    roles = {cid: r for cid, r in roles.items() if cid in channels}
     streams = [_decode(path, channels[cid], schemas.get(channels[cid].schema_id), role, raws.get(cid, []),
                        np.asarray(stamps[cid], np.int64), opts) for cid, role in roles.items()]
     topics = [TopicInfo(c.topic, _type(c, schemas), np.asarray(stamps[cid], np.int64), roles.get(cid))
