@@ -71,8 +71,10 @@ def read_dataflash(path: Path, opts: ImportOptions) -> RawLog:
                                  f"--allow-partial to keep the {n} records read") from err
         partial = f"read stopped after {n} records ({type(err).__name__}: {err})"
     imu = pd.DataFrame(rows[imu_name])
+    imu_label = imu_name
     if "I" in imu.columns and imu_name == "IMU":
         imu = imu.loc[imu["I"] == opts.imu_instance]
+        imu_label = f"IMU[{opts.imu_instance}]"
     streams: list[RawStream] = []
     topics: list[TopicInfo] = []
     extra: dict[str, Any] = {}
@@ -83,22 +85,28 @@ def read_dataflash(path: Path, opts: ImportOptions) -> RawLog:
             df = pd.DataFrame({"stamp_ns": imu["TimeUS"].to_numpy(np.int64) * 1000, "ax": acc[:, 0],
                                "ay": acc[:, 1], "az": acc[:, 2], "wx": gyr[:, 0], "wy": gyr[:, 1],
                                "wz": gyr[:, 2], "msg_index": np.arange(len(imu))})
-            streams.append(RawStream(Role.IMU, f"{imu_name}[{opts.imu_instance}]", f"ardupilot/{imu_name}",
+            streams.append(RawStream(Role.IMU, imu_label, f"ardupilot/{imu_name}",
                                      df, AccelUnit.MPS2, GyroUnit.RADPS,
                                      [f"{imu_name} instance {opts.imu_instance}: GyrX..Z, AccX..Z; body FRD -> FLU"]))
         gps = pd.DataFrame(rows[gps_name])
+        gps_label = gps_name
         if "I" in gps.columns:
             gps = gps.loc[gps["I"] == 0]
+            gps_label = f"{gps_name}[0]"
         if len(gps):
-            streams.append(_gnss(gps, pd.DataFrame(rows["GPA"]), gps_name, extra))
+            streams.append(_gnss(gps, pd.DataFrame(rows["GPA"]), gps_label, extra))
     except KeyError as err:
         raise LogFormatError(f"{path}: message {imu_name}/{gps_name}: field {err} missing (expected the "
                              f"ArduPilot layout)") from err
-    used = {s.msgtype.split("/")[1]: s.role for s in streams}
+    used = {s.source: s.role for s in streams}
     for name, c in sorted(counts.items()):
         if name in rows and rows[name]:
-            st = np.asarray([r["TimeUS"] for r in rows[name] if "TimeUS" in r], np.int64) * 1000
-            topics.append(TopicInfo(name, f"ardupilot/{name}", st, used.get(name)))
+            recs = pd.DataFrame(rows[name])
+            groups = recs.groupby("I") if "I" in recs.columns else [(None, recs)]
+            for inst, g in groups:
+                label = name if inst is None else f"{name}[{int(inst)}]"
+                st = g["TimeUS"].to_numpy(np.int64) * 1000
+                topics.append(TopicInfo(label, f"ardupilot/{name}", st, used.get(label)))
         else:
             topics.append(TopicInfo(name, f"ardupilot/{name}", np.zeros(0, np.int64), None, count=c))
     return RawLog(path=str(path), format="ardupilot-dataflash", time_scale="ardupilot-boot", streams=streams,
@@ -138,4 +146,4 @@ def _gnss(gps: pd.DataFrame, gpa: pd.DataFrame, name: str, extra: dict[str, Any]
     ok = gps["GWk"].to_numpy() > 0
     if ok.any():
         extra["gpst_minus_boot_s"] = float(np.median(gps_s[ok] - stamp[ok] * 1e-9))
-    return RawStream(Role.GNSS, name, f"ardupilot/{name}", df, notes=notes)
+    return RawStream(Role.GNSS, name, f"ardupilot/{name.split('[')[0]}", df, notes=notes)

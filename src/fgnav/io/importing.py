@@ -74,7 +74,9 @@ class LogSummary:
     @property
     def streams(self) -> dict[str, str]:
         """Stream name -> topic that fgnav would use."""
-        return {t.role.value: t.name for t in self.topics if t.role is not None}
+        order = list(Role)
+        used = sorted((t for t in self.topics if t.role is not None), key=lambda t: order.index(t.role))
+        return {t.role.value: t.name for t in used}
 
     def to_text(self) -> str:
         """A human-readable table (what ``fgnav inspect`` prints)."""
