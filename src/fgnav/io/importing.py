@@ -14,7 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
-from fgnav.io.flight import STREAMS, Flight, write_flight_csv
+import pandas as pd
+import yaml
+
+from fgnav.io.flight import STREAMS, Flight, _plain
 from fgnav.io.normalize import gaps
 from fgnav.io.raw import ImportOptions, Role
 from fgnav.io.readers import merge_raw, read_log, read_raw
@@ -141,7 +144,8 @@ def write_flight_dir(flight: Flight, out_dir: str | Path, *, overwrite: bool = F
                      parquet: bool = True) -> list[Path]:
     """Write a flight folder (CSV contract, Parquet copies, ``flight.yaml``) atomically.
 
-    Everything is written into a temporary folder beside ``out_dir`` first; it then becomes
+    CSV files follow the contract (``docs/formats.md``); floats are written in their shortest
+    round-trip form. Everything is written into a temporary folder beside ``out_dir`` first; it then becomes
     ``out_dir`` by one rename, or (``overwrite``) its files replace the old ones one by one and
     stale stream files of the old flight are removed.
 
@@ -164,10 +168,12 @@ def write_flight_dir(flight: Flight, out_dir: str | Path, *, overwrite: bool = F
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
     try:
-        write_flight_csv(flight, tmp, overwrite=True)
-        if parquet:
-            for name, df in flight.streams().items():
+        for name, df in flight.streams().items():
+            _write_csv(df, tmp / f"{name}.csv")
+            if parquet:
                 df.to_parquet(tmp / f"{name}.parquet", index=False)
+        (tmp / "flight.yaml").write_text(yaml.safe_dump(_plain(dict(flight.meta)), sort_keys=False),
+                                         encoding="utf-8")
         names = sorted(p.name for p in tmp.iterdir())
         if not out.exists():
             os.rename(tmp, out)
@@ -182,6 +188,17 @@ def write_flight_dir(flight: Flight, out_dir: str | Path, *, overwrite: bool = F
         if tmp.exists():
             shutil.rmtree(tmp, ignore_errors=True)
     return [out / n for n in names]
+
+
+def _write_csv(df: pd.DataFrame, path: Path) -> None:
+    """CSV of the contract with pyarrow's writer (shortest round-trip floats; ~10x pandas' speed)."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+
+    with open(path, "wb") as fh:
+        fh.write((",".join(map(str, df.columns)) + "\n").encode())
+        pacsv.write_csv(pa.Table.from_pandas(df, preserve_index=False), fh,
+                        pacsv.WriteOptions(include_header=False, quoting_style="needed"))
 
 
 def errno_exists() -> int:
