@@ -161,3 +161,43 @@ def test_nan_values_warned_and_dropped(tmp_path: Path, ros) -> None:
     f = read_log(path)
     assert len(f.imu) == 99
     assert any("NaN/inf values dropped (first: message 42, ax=nan)" in w for w in f.meta["warnings"])
+
+
+def test_indexed_and_streaming_paths_agree(tmp_path: Path, ros) -> None:
+    """An MCAP with chunk indexes is read chunk by chunk, one without them record by record."""
+    from mcap.writer import IndexType, Writer
+
+    a = _write(tmp_path / "indexed.mcap", "cdr", ros, n=600, chunk_size=20_000)
+    src = read_log(a)
+    b = tmp_path / "plain.mcap"
+    from mcap.reader import make_reader
+
+    with open(a, "rb") as fin, open(b, "wb") as fout:
+        w = Writer(fout, index_types=IndexType.NONE, use_summary_offsets=False, use_statistics=False,
+                   chunk_size=20_000)
+        w.start(profile="ros2")
+        ids: dict[int, int] = {}
+        for schema, channel, msg in make_reader(fin).iter_messages(log_time_order=False):
+            if channel.id not in ids:
+                ids[channel.id] = w.register_channel(channel.topic, channel.message_encoding,
+                                                     w.register_schema(schema.name, schema.encoding, schema.data))
+            w.add_message(ids[channel.id], msg.log_time, msg.data, msg.publish_time, msg.sequence)
+        w.finish()
+    with open(b, "rb") as fh:
+        summary = make_reader(fh).get_summary()
+    assert summary is None or not summary.chunk_indexes
+    other = read_log(b)
+    for name in ("imu", "gnss"):
+        assert getattr(src, name).equals(getattr(other, name))
+
+
+def test_corrupt_chunk_with_summary(tmp_path: Path, ros) -> None:
+    path = _write(tmp_path / "c.mcap", "cdr", ros, n=3000, chunk_size=50_000)
+    raw = bytearray(path.read_bytes())
+    mid = len(raw) // 2
+    raw[mid:mid + 64] = b"\x00" * 64
+    path.write_bytes(bytes(raw))
+    with pytest.raises(LogFormatError, match=r"c\.mcap: .*corrupt"):
+        read_log(path)
+    f = read_log(path, ImportOptions(allow_partial=True))
+    assert 0 < len(f.imu) < 3000 and f.meta["partial"]

@@ -13,6 +13,8 @@ from __future__ import annotations
 import json
 import logging
 import re
+import struct
+import zlib
 from collections.abc import Callable
 from pathlib import Path
 from types import SimpleNamespace
@@ -100,8 +102,22 @@ def read_mcap(path: Path, opts: ImportOptions) -> RawLog:
             # the summary lists every channel up front: choose the busiest topic per role
             counts = dict(summary.statistics.channel_message_counts) if summary.statistics else None
             roles = _roles(path, dict(summary.channels), dict(summary.schemas), counts, opts)
+        fast = None
+        if summary is not None and summary.chunk_indexes and summary.channels:
+            try:
+                fast = _indexed(f, summary, set(roles))
+            except errors as err:
+                if not opts.allow_partial:
+                    raise LogFormatError(f"{path}: a chunk listed in the summary is unreadable "
+                                         f"({type(err).__name__}: {err}); the file is corrupt (use "
+                                         f"--allow-partial to read what is left)") from err
+                logger.warning("%s: %s; reading sequentially", path, err)
+                f.seek(0)
+        if fast is not None:
+            channels, schemas = dict(summary.channels), dict(summary.schemas)
+            stamps, raws = fast
         try:
-            for rec in StreamReader(f, skip_magic=False).records:
+            for rec in (() if fast is not None else StreamReader(f, skip_magic=False, validate_crcs=True).records):
                 if isinstance(rec, Schema):
                     schemas[rec.id] = rec
                 elif isinstance(rec, Channel):
@@ -139,6 +155,47 @@ def read_mcap(path: Path, opts: ImportOptions) -> RawLog:
         c.message_encoding == "ros1" for c in channels.values()) else "json"
     return RawLog(path=str(path), format=f"mcap-{profile}", time_scale="unix", streams=streams, topics=topics,
                   partial=partial, notes=["read with mcap (streaming); schemas from the file"])
+
+
+_MSG_HEAD = struct.Struct("<HIQQ")
+_REC_HEAD = struct.Struct("<BQ")
+_CHUNK_HEAD = struct.Struct("<QQQII")
+
+
+def _indexed(f: Any, summary: Any, wanted: set[int]) -> tuple[dict[int, list[int]], dict[int, list[bytes]]]:
+    """Log stamps of every channel and payloads of ``wanted`` ones, chunk by chunk from the summary.
+
+    One read and one decompression per chunk, then a flat walk over its records: much cheaper than
+    building a record object per message.
+    """
+    import lz4.frame
+    import zstandard
+
+    stamps: dict[int, list[int]] = {cid: [] for cid in summary.channels}
+    raws: dict[int, list[bytes]] = {cid: [] for cid in wanted}
+    for ci in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
+        f.seek(ci.chunk_start_offset)
+        rec = f.read(ci.chunk_length)
+        if len(rec) != ci.chunk_length:
+            raise EOFError(f"chunk at byte {ci.chunk_start_offset} is cut short")
+        _, _, size, crc, clen = _CHUNK_HEAD.unpack_from(rec, 9)
+        comp = rec[41:41 + clen].decode()
+        body = rec[41 + clen + 8:]
+        buf = zstandard.decompress(body, size) if comp == "zstd" else lz4.frame.decompress(body) \
+            if comp == "lz4" else body
+        if crc and zlib.crc32(buf) != crc:
+            raise ValueError(f"chunk at byte {ci.chunk_start_offset}: CRC mismatch")
+        off, end = 0, len(buf)
+        while off < end:
+            op, length = _REC_HEAD.unpack_from(buf, off)
+            start = off + 9
+            if op == 0x05:
+                cid, _, log_time, _ = _MSG_HEAD.unpack_from(buf, start)
+                stamps[cid].append(log_time)
+                if cid in raws:
+                    raws[cid].append(buf[start + 22:start + length])
+            off = start + length
+    return stamps, raws
 
 
 def _type(channel: Any, schemas: dict[int, Any]) -> str:

@@ -9,6 +9,7 @@ rosbag2 >= v8 metadata); types a bag does not define fall back to the ROS 2 Humb
 from __future__ import annotations
 
 import logging
+import struct
 from pathlib import Path
 from typing import Any
 
@@ -74,10 +75,14 @@ def read_rosbag(path: Path, opts: ImportOptions) -> RawLog:
         stamps: dict[str, list[int]] = {t: [] for t in cands}
         i = 0
         try:
-            for i, (con, ts, raw) in enumerate(reader.messages()):
-                stamps[con.topic].append(ts)
-                if con.topic in raws:
-                    raws[con.topic].append(bytes(raw))
+            fast = None if reader.is2 else _ros1_indexed(reader, set(roles), path)
+            if fast is not None:
+                raws, stamps = fast
+            else:
+                for i, (con, ts, raw) in enumerate(reader.messages()):
+                    stamps[con.topic].append(ts)
+                    if con.topic in raws:
+                        raws[con.topic].append(bytes(raw))
         except errors as err:
             msg = f"read stopped after {i} messages ({type(err).__name__}: {err})"
             if not opts.allow_partial:
@@ -98,6 +103,71 @@ def read_rosbag(path: Path, opts: ImportOptions) -> RawLog:
                                               f"where present, else ROS 2 Humble"])
     finally:
         reader.close()
+
+
+_U32 = struct.Struct("<I")
+_OP_MSGDATA = 2
+
+
+def _ros1_indexed(reader: Any, wanted: set[str], path: Path) -> tuple[dict[str, list[bytes]],
+                                                                      dict[str, list[int]]] | None:
+    """ROS 1 bag payloads through the bag's own index: one decompression per chunk, no per-message
+    objects, and no data read at all for the topics fgnav does not use (their index stamps suffice).
+
+    Returns None when the rosbags reader does not expose the index (then the generic path runs).
+    Payloads of a topic come in file order, with the matching log stamps.
+    """
+    readers = getattr(reader, "readers", [])
+    if len(readers) != 1 or not hasattr(readers[0], "indexes") or not hasattr(readers[0], "chunks"):
+        return None
+    r1 = readers[0]
+    stamps: dict[str, list[int]] = {}
+    entries: dict[str, list[Any]] = {}
+    for con in r1.connections:
+        idx = r1.indexes.get(con.id, [])
+        if con.topic in wanted:
+            entries.setdefault(con.topic, []).extend(idx)
+        else:
+            stamps.setdefault(con.topic, []).extend(e.time for e in idx)
+    raws: dict[str, list[bytes]] = {t: [] for t in wanted}
+    by_chunk: dict[int, list[tuple[int, str, int]]] = {}
+    for topic, es in entries.items():
+        for e in es:
+            by_chunk.setdefault(e.chunk_pos, []).append((e.offset, topic, e.time))
+    for topic in wanted:
+        stamps[topic] = []
+    for n_chunk, pos in enumerate(sorted(by_chunk)):
+        chunk = r1.chunks[pos]
+        r1.bio.seek(chunk.datapos)
+        data = r1.bio.read(chunk.datasize)
+        if len(data) != chunk.datasize:
+            raise EOFError(f"chunk {n_chunk} is cut short")
+        buf = chunk.decompressor(data)
+        for off, topic, ns in sorted(by_chunk[pos]):
+            raws[topic].append(_msgdata(buf, off))
+            stamps[topic].append(ns)
+    return raws, stamps
+
+
+def _msgdata(buf: bytes, off: int) -> bytes:
+    """Payload of the message-data record at ``off`` of a chunk (connection records skipped)."""
+    while True:
+        hlen = _U32.unpack_from(buf, off)[0]
+        end = off + 4 + hlen
+        p, op = off + 4, -1
+        while p < end:
+            flen = _U32.unpack_from(buf, p)[0]
+            if buf[p + 4:p + 7] == b"op=":
+                op = buf[p + 7]
+            p += 4 + flen
+        dlen = _U32.unpack_from(buf, end)[0]
+        if op == _OP_MSGDATA:
+            if end + 4 + dlen > len(buf):
+                raise ValueError("message record runs past its chunk")
+            return buf[end + 4:end + 4 + dlen]
+        if op == -1 or dlen > len(buf):
+            raise ValueError(f"bad record header at chunk offset {off}")
+        off = end + 4 + dlen
 
 
 def _decode(reader: Any, path: Path, topic: str, msgtype: str, role: Role, raws: list[bytes],
