@@ -53,24 +53,42 @@ def test_import_bag_writes_flight(tmp_path: Path) -> None:
     # existing flight: refused without --overwrite, one line, exit code 2
     r = CliRunner().invoke(cli, ["import", str(BAG), "-o", str(out)])
     assert r.exit_code == 2 and r.output.count("\n") == 1 and "--overwrite" in r.output
-    r = _run("import", str(BAG), "-o", str(out), "--overwrite", "--topic", "imu=/imu/data", "--no-parquet")
+    r = _run(
+        "import",
+        str(BAG),
+        "-o",
+        str(out),
+        "--overwrite",
+        "--topic",
+        "imu=/imu/data",
+        "--no-parquet",
+    )
     assert r.exit_code == 0 and not (out / "imu.parquet").exists()
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary folder left
 
 
 @needs_data
 def test_import_rtklib_drive_two_files(tmp_path: Path) -> None:
-    r = _run("import", str(DRIVE / "imu_1934.csv"), str(DRIVE / "gnss_1934_sf.pos"), "-o", str(tmp_path / "f"))
+    r = _run(
+        "import",
+        str(DRIVE / "imu_1934.csv"),
+        str(DRIVE / "gnss_1934_sf.pos"),
+        "-o",
+        str(tmp_path / "f"),
+    )
     assert r.exit_code == 0, r.output
     assert "imu: 54858 rows" in r.output and "gnss: 2197 rows" in r.output
     assert "4.00 Hz" in r.output
 
 
-@pytest.mark.parametrize("content, match", [
-    (b"#ROSBAG V2.0\n" + b"\x00" * 300, "x.bag: not a readable ROS bag"),
-    (b"\x89MCAP0\r\n" + b"\x01" * 300, "x.mcap:"),
-    (b"ULog\x01\x12\x35" + b"\x00" * 300, "x.ulg:"),
-])
+@pytest.mark.parametrize(
+    "content, match",
+    [
+        (b"#ROSBAG V2.0\n" + b"\x00" * 300, "x.bag: not a readable ROS bag"),
+        (b"\x89MCAP0\r\n" + b"\x01" * 300, "x.mcap:"),
+        (b"ULog\x01\x12\x35" + b"\x00" * 300, "x.ulg:"),
+    ],
+)
 def test_bad_input_one_line_error(tmp_path: Path, content: bytes, match: str) -> None:
     p = tmp_path / ("x" + match.split(":")[0][1:])
     p.write_bytes(content)
@@ -87,9 +105,13 @@ def test_bad_options(tmp_path: Path) -> None:
     p.write_text("t,ax,ay,az,wx,wy,wz\n0,0,0,9.8,0,0,0\n0.01,0,0,9.8,0,0,0\n0.02,0,0,9.8,0,0,0\n")
     r = CliRunner().invoke(cli, ["inspect", str(p), "--topic", "camera=/x"])
     assert r.exit_code == 2 and "--topic 'camera=/x': expected ROLE=TOPIC" in r.output
-    r = CliRunner().invoke(cli, ["import", str(p), "-o", str(tmp_path / "o"), "--columns", "nonsense"])
+    r = CliRunner().invoke(
+        cli, ["import", str(p), "-o", str(tmp_path / "o"), "--columns", "nonsense"]
+    )
     assert r.exit_code == 2 and "--columns" in r.output
-    r = CliRunner().invoke(cli, ["import", str(p), "-o", str(tmp_path / "o"), "--columns", "ax=nope"])
+    r = CliRunner().invoke(
+        cli, ["import", str(p), "-o", str(tmp_path / "o"), "--columns", "ax=nope"]
+    )
     assert r.exit_code == 2 and "column map ax='nope': no such column" in r.output
     r = _run("import", str(p), "-o", str(tmp_path / "o"))
     assert r.exit_code == 0 and (tmp_path / "o" / "imu.csv").exists()

@@ -14,18 +14,32 @@ from fgnav.io.raw import AccelUnit, GyroUnit, ImportOptions, RawLog, RawStream, 
 from fgnav.rig import GnssConfig
 
 
-def _imu(n: int = 1000, rate: float = 100.0, *, scale_a: float = 1.0, scale_w: float = 1.0,
-         rng: np.random.Generator | None = None) -> pd.DataFrame:
+def _imu(
+    n: int = 1000,
+    rate: float = 100.0,
+    *,
+    scale_a: float = 1.0,
+    scale_w: float = 1.0,
+    rng: np.random.Generator | None = None,
+) -> pd.DataFrame:
     rng = rng or np.random.default_rng(0)
     t = np.arange(n) * int(1e9 / rate) + 10**18
     acc = rng.normal(0, 0.02, (n, 3)) + [0, 0, 9.81]
-    acc[n // 2:] += rng.normal(0, 3.0, (n - n // 2, 3))  # a manoeuvring second half
+    acc[n // 2 :] += rng.normal(0, 3.0, (n - n // 2, 3))  # a manoeuvring second half
     w = rng.normal(0, 0.01, (n, 3))
-    w[n // 2:, 2] += 2.0 * np.sin(np.arange(n - n // 2) / 20)  # turns up to 2 rad/s
+    w[n // 2 :, 2] += 2.0 * np.sin(np.arange(n - n // 2) / 20)  # turns up to 2 rad/s
     w[-1:, 0] = 15.0  # one sample of 15 rad/s (860 deg/s): below the 99.9th percentile test
-    return pd.DataFrame({"stamp_ns": t, "ax": acc[:, 0] * scale_a, "ay": acc[:, 1] * scale_a,
-                         "az": acc[:, 2] * scale_a, "wx": w[:, 0] * scale_w, "wy": w[:, 1] * scale_w,
-                         "wz": w[:, 2] * scale_w})
+    return pd.DataFrame(
+        {
+            "stamp_ns": t,
+            "ax": acc[:, 0] * scale_a,
+            "ay": acc[:, 1] * scale_a,
+            "az": acc[:, 2] * scale_a,
+            "wx": w[:, 0] * scale_w,
+            "wy": w[:, 1] * scale_w,
+            "wz": w[:, 2] * scale_w,
+        }
+    )
 
 
 def _log(*streams: RawStream) -> RawLog:
@@ -41,7 +55,9 @@ def test_static_window_and_unit_detection() -> None:
     _, w, _ = detect_units(acc, np.rad2deg(df[["wx", "wy", "wz"]].to_numpy()), 100.0)
     assert w is GyroUnit.DEGPS
     a, w, _ = detect_units(acc, df[["wx", "wy", "wz"]].to_numpy(), 100.0)
-    assert a is AccelUnit.MPS2 and w is GyroUnit.AUTO  # one 15 rad/s sample in 1000 is a real spike, not deg/s
+    assert (
+        a is AccelUnit.MPS2 and w is GyroUnit.AUTO
+    )  # one 15 rad/s sample in 1000 is a real spike, not deg/s
 
 
 def test_auto_units_convert_with_warning() -> None:
@@ -49,8 +65,12 @@ def test_auto_units_convert_with_warning() -> None:
     ref = _imu()
     s = RawStream(Role.IMU, "/imu", "sensor_msgs/Imu", raw, AccelUnit.AUTO, GyroUnit.AUTO)
     f = normalize(_log(s), ImportOptions())
-    np.testing.assert_allclose(f.imu[["ax", "ay", "az"]].to_numpy(), ref[["ax", "ay", "az"]].to_numpy(), rtol=1e-12)
-    np.testing.assert_allclose(f.imu[["wx", "wy", "wz"]].to_numpy(), ref[["wx", "wy", "wz"]].to_numpy(), rtol=1e-12)
+    np.testing.assert_allclose(
+        f.imu[["ax", "ay", "az"]].to_numpy(), ref[["ax", "ay", "az"]].to_numpy(), rtol=1e-12
+    )
+    np.testing.assert_allclose(
+        f.imu[["wx", "wy", "wz"]].to_numpy(), ref[["wx", "wy", "wz"]].to_numpy(), rtol=1e-12
+    )
     assert len(f.meta["warnings"]) == 2
     # declared SI with the data in g: kept, but warned
     s = RawStream(Role.IMU, "/imu", "px4/sensor_combined", raw, AccelUnit.MPS2, GyroUnit.RADPS)
@@ -62,12 +82,24 @@ def test_auto_units_convert_with_warning() -> None:
 def test_gnss_sigmas_and_no_fix() -> None:
     imu = RawStream(Role.IMU, "/imu", "x", _imu(n=300))
     t = 10**18 + np.arange(6) * 10**9
-    g = pd.DataFrame({"stamp_ns": t, "lat": 1.0, "lon": 2.0, "h": 3.0,
-                      "fix_ok": [True, True, False, True, True, True],
-                      "var_e": [0.25, 0.0, 0.25, -1.0, np.nan, np.inf], "var_n": 0.25, "var_u": 1e7})
+    g = pd.DataFrame(
+        {
+            "stamp_ns": t,
+            "lat": 1.0,
+            "lon": 2.0,
+            "h": 3.0,
+            "fix_ok": [True, True, False, True, True, True],
+            "var_e": [0.25, 0.0, 0.25, -1.0, np.nan, np.inf],
+            "var_n": 0.25,
+            "var_u": 1e7,
+        }
+    )
     cfg = GnssConfig(sigma_pos=(2.0, 2.5, 6.0))
-    f = normalize(_log(imu, RawStream(Role.GNSS, "/fix", "sensor_msgs/NavSatFix", g)), ImportOptions(),
-                  gnss_defaults=cfg)
+    f = normalize(
+        _log(imu, RawStream(Role.GNSS, "/fix", "sensor_msgs/NavSatFix", g)),
+        ImportOptions(),
+        gnss_defaults=cfg,
+    )
     assert len(f.gnss) == 5
     assert f.gnss["std_e"].tolist() == [0.5, 2.0, 2.0, 2.0, 2.0]
     assert f.gnss["std_n"].tolist() == [0.5] * 5
@@ -83,12 +115,29 @@ def test_velocity_topic_merged() -> None:
     imu = RawStream(Role.IMU, "/imu", "x", _imu(n=300))
     t = 10**18 + np.arange(3) * 10**9
     g = pd.DataFrame({"stamp_ns": t, "lat": 1.0, "lon": 2.0, "h": 3.0})
-    v = pd.DataFrame({"stamp_ns": t[[0, 2]] + 1000, "ve": [1.0, 2.0], "vn": 0.5, "vu": 0.0,
-                      "var_ve": [0.01, 0.0], "var_vn": 0.01, "var_vu": 0.04})
-    f = normalize(_log(imu, RawStream(Role.GNSS, "/fix", "f", g), RawStream(Role.GNSS_VEL, "/vel", "v", v)),
-                  ImportOptions())
-    assert f.gnss["ve"].tolist()[0] == 1.0 and np.isnan(f.gnss["ve"].iloc[1]) and f.gnss["ve"].iloc[2] == 2.0
-    assert f.gnss["std_ve"].iloc[0] == pytest.approx(0.1) and f.gnss["std_ve"].iloc[2] == 0.1  # rig default
+    v = pd.DataFrame(
+        {
+            "stamp_ns": t[[0, 2]] + 1000,
+            "ve": [1.0, 2.0],
+            "vn": 0.5,
+            "vu": 0.0,
+            "var_ve": [0.01, 0.0],
+            "var_vn": 0.01,
+            "var_vu": 0.04,
+        }
+    )
+    f = normalize(
+        _log(imu, RawStream(Role.GNSS, "/fix", "f", g), RawStream(Role.GNSS_VEL, "/vel", "v", v)),
+        ImportOptions(),
+    )
+    assert (
+        f.gnss["ve"].tolist()[0] == 1.0
+        and np.isnan(f.gnss["ve"].iloc[1])
+        and f.gnss["ve"].iloc[2] == 2.0
+    )
+    assert (
+        f.gnss["std_ve"].iloc[0] == pytest.approx(0.1) and f.gnss["std_ve"].iloc[2] == 0.1
+    )  # rig default
     assert f.gnss["std_vu"].iloc[0] == pytest.approx(0.2)
 
 

@@ -29,7 +29,9 @@ def _independent(path: Path, limit_s: float | None = None) -> dict[str, np.ndarr
                 a, w = m.linear_acceleration, m.angular_velocity
                 out["imu"].append([ns, a.x, a.y, a.z, w.x, w.y, w.z])
             elif con.topic == "/fix" and m.status.status >= 0:
-                out["fix"].append([ns, m.latitude, m.longitude, m.altitude, m.position_covariance[0]])
+                out["fix"].append(
+                    [ns, m.latitude, m.longitude, m.altitude, m.position_covariance[0]]
+                )
     res = {}
     for k, v in out.items():
         v.sort(key=lambda r: r[0])
@@ -43,9 +45,18 @@ def reference(data: Path) -> dict[str, np.ndarray]:
     return _independent(data / "robot_localization" / "test1.bag")
 
 
-@pytest.mark.parametrize("rel", ["test1.bag", "test1_ros2_mcap", "test1_ros2_mcap/test1_ros2_mcap.mcap",
-                                 "test1_first60s_ros2_sqlite3"])
-def test_robot_localization_bag_matches_rosbags(data: Path, reference: dict[str, np.ndarray], rel: str) -> None:
+@pytest.mark.parametrize(
+    "rel",
+    [
+        "test1.bag",
+        "test1_ros2_mcap",
+        "test1_ros2_mcap/test1_ros2_mcap.mcap",
+        "test1_first60s_ros2_sqlite3",
+    ],
+)
+def test_robot_localization_bag_matches_rosbags(
+    data: Path, reference: dict[str, np.ndarray], rel: str
+) -> None:
     flight = read_log(data / "robot_localization" / rel)
     imu, fix, imu_ns = reference["imu"], reference["fix"], reference["imu_ns"]
     if "first60s" in rel:  # the sqlite3 copy holds the first 60 s: 1801 IMU, 150 fix messages
@@ -81,23 +92,57 @@ def test_written_ros1_bag_normalization(tmp_path: Path, ros) -> None:
     items = []
     for i in range(300):
         ns = t0 + i * 10_000_000
-        items.append(("/imu", "sensor_msgs/msg/Imu", ns, ros.imu(ts, ns, [0.1, 0.2, 9.8], [0.01, 0, 0], ros1=True)))
+        items.append(
+            (
+                "/imu",
+                "sensor_msgs/msg/Imu",
+                ns,
+                ros.imu(ts, ns, [0.1, 0.2, 9.8], [0.01, 0, 0], ros1=True),
+            )
+        )
     # logged late: a duplicate of message 20 and a new sample between messages 0 and 1
     late = t0 + 300 * 10_000_000
     items.append(("/imu", "sensor_msgs/msg/Imu", late, items[20][3]))
-    items.append(("/imu", "sensor_msgs/msg/Imu", late + 1,
-                  ros.imu(ts, t0 + 5_000_000, [0.1, 0.2, 9.8], [0.01, 0, 0], ros1=True)))
-    fixes = [(0, 0, (1.0, 1.0, 4.0)), (1, -1, (1.0, 1.0, 4.0)), (2, 0, (0.0, 0.0, 0.0)),
-             (3, 0, (float("nan"), 1.0, 1e12))]
+    items.append(
+        (
+            "/imu",
+            "sensor_msgs/msg/Imu",
+            late + 1,
+            ros.imu(ts, t0 + 5_000_000, [0.1, 0.2, 9.8], [0.01, 0, 0], ros1=True),
+        )
+    )
+    fixes = [
+        (0, 0, (1.0, 1.0, 4.0)),
+        (1, -1, (1.0, 1.0, 4.0)),
+        (2, 0, (0.0, 0.0, 0.0)),
+        (3, 0, (float("nan"), 1.0, 1e12)),
+    ]
     for k, status, cov in fixes:
         ns = t0 + k * 1_000_000_000
-        items.append(("/gps/fix", "sensor_msgs/msg/NavSatFix", ns,
-                      ros.fix(ts, ns, 47.0, 8.0, 400.0, status=status, cov=cov, ros1=True)))
-    items.append(("/station1/laser", "geometry_msgs/msg/PointStamped", t0 + 5 * 10**8,
-                  ros.point(ts, t0 + 5 * 10**8, [120.0, 30.0, 10.0], ros1=True)))
+        items.append(
+            (
+                "/gps/fix",
+                "sensor_msgs/msg/NavSatFix",
+                ns,
+                ros.fix(ts, ns, 47.0, 8.0, 400.0, status=status, cov=cov, ros1=True),
+            )
+        )
+    items.append(
+        (
+            "/station1/laser",
+            "geometry_msgs/msg/PointStamped",
+            t0 + 5 * 10**8,
+            ros.point(ts, t0 + 5 * 10**8, [120.0, 30.0, 10.0], ros1=True),
+        )
+    )
     bag = ros.write_ros1(tmp_path / "w.bag", items)
-    opts = ImportOptions(tracks={"/station1/laser": TrackMapping("point.x", "point.y", "point.z", angles_deg=True,
-                                                                 station="L1")})
+    opts = ImportOptions(
+        tracks={
+            "/station1/laser": TrackMapping(
+                "point.x", "point.y", "point.z", angles_deg=True, station="L1"
+            )
+        }
+    )
     f = read_log(bag, opts)
     assert len(f.imu) == 301 and np.all(np.diff(f.imu["t"]) > 0)
     assert f.imu["t"].iloc[1] - f.imu["t"].iloc[0] == pytest.approx(0.005)
@@ -108,12 +153,16 @@ def test_written_ros1_bag_normalization(tmp_path: Path, ros) -> None:
     assert f.gnss["std_u"].tolist() == [2.0, 5.0, 5.0]  # zero and absurd (1e6 m) -> rig default 5 m
     assert any("replaced by the rig default" in w for w in f.meta["warnings"])
     assert f.laser is not None and f.laser["station"].tolist() == ["L1"]
-    np.testing.assert_allclose(f.laser[["range", "azimuth", "elevation"]].iloc[0], [120.0, np.pi / 6, np.pi / 18])
+    np.testing.assert_allclose(
+        f.laser[["range", "azimuth", "elevation"]].iloc[0], [120.0, np.pi / 6, np.pi / 18]
+    )
 
 
 @pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
 def test_written_ros2_bag_in_g_detected(tmp_path: Path, ros, items_factory, storage: str) -> None:
-    bag = ros.write_ros2(tmp_path / "b", items_factory(ros.ts2, ros1=False, acc_scale=1 / 9.80665), storage=storage)
+    bag = ros.write_ros2(
+        tmp_path / "b", items_factory(ros.ts2, ros1=False, acc_scale=1 / 9.80665), storage=storage
+    )
     f = load_flight(bag)
     assert len(f.imu) == 400 and len(f.gnss) == 4
     assert f.imu["az"].mean() == pytest.approx(9.81, abs=1e-9)
@@ -123,7 +172,11 @@ def test_written_ros2_bag_in_g_detected(tmp_path: Path, ros, items_factory, stor
 
 def test_topic_override_and_receive_stamps(tmp_path: Path, ros, items_factory) -> None:
     items = items_factory(ros.ts1, ros1=True)
-    items += [("/imu/other", "sensor_msgs/msg/Imu", it[2] + 5, it[3]) for it in items if it[0] == "/imu/data_raw"][:50]
+    items += [
+        ("/imu/other", "sensor_msgs/msg/Imu", it[2] + 5, it[3])
+        for it in items
+        if it[0] == "/imu/data_raw"
+    ][:50]
     bag = ros.write_ros1(tmp_path / "o.bag", items)
     assert read_log(bag).meta["streams"]["imu"]["source"] == "/imu/data_raw"
     f = read_log(bag, ImportOptions(topics={Role.IMU: "/imu/other"}))
@@ -132,9 +185,13 @@ def test_topic_override_and_receive_stamps(tmp_path: Path, ros, items_factory) -
 
     g = read_log(bag, ImportOptions(stamp=StampSource.RECEIVE))
     h = read_log(bag)
+
     # the writer logged every IMU message 1000 ns after its header stamp
     def ns(f):
-        return np.round(f.imu["t"].to_numpy() * 1e9).astype(np.int64) + f.meta["time_base"]["origin_ns"]
+        return (
+            np.round(f.imu["t"].to_numpy() * 1e9).astype(np.int64)
+            + f.meta["time_base"]["origin_ns"]
+        )
 
     assert np.all(ns(g) - ns(h) == 1000)
     assert g.meta["time_base"]["stamps"] == "receive"
@@ -144,8 +201,18 @@ def test_topic_override_and_receive_stamps(tmp_path: Path, ros, items_factory) -
 
 def test_bag_without_imu(tmp_path: Path, ros) -> None:
     ts = ros.ts1
-    bag = ros.write_ros1(tmp_path / "g.bag", [("/fix", "sensor_msgs/msg/NavSatFix", 10**18 + i,
-                                               ros.fix(ts, 10**18 + i, 1.0, 2.0, 3.0, ros1=True)) for i in range(3)])
+    bag = ros.write_ros1(
+        tmp_path / "g.bag",
+        [
+            (
+                "/fix",
+                "sensor_msgs/msg/NavSatFix",
+                10**18 + i,
+                ros.fix(ts, 10**18 + i, 1.0, 2.0, 3.0, ros1=True),
+            )
+            for i in range(3)
+        ],
+    )
     with pytest.raises(LogFormatError, match=r"g\.bag: no usable IMU stream \(found: /fix"):
         read_log(bag)
 

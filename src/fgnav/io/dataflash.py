@@ -45,15 +45,25 @@ def read_dataflash(path: Path, opts: ImportOptions) -> RawLog:
     try:
         reader = DFReader.DFReader_binary(str(path), zero_time_base=False)
     except Exception as err:  # pymavlink raises assorted errors on bad headers
-        raise LogFormatError(f"{path}: not a readable DataFlash log ({type(err).__name__}: {err})") from err
-    counts = {reader.id_to_name[i]: int(c) for i, c in enumerate(reader.counts) if c and i in reader.id_to_name}
-    imu_name = opts.topics.get(Role.IMU, "IMU" if opts.imu_instance == 0 or "IMU2" not in counts
-                               else f"IMU{opts.imu_instance + 1}")
+        raise LogFormatError(
+            f"{path}: not a readable DataFlash log ({type(err).__name__}: {err})"
+        ) from err
+    counts = {
+        reader.id_to_name[i]: int(c)
+        for i, c in enumerate(reader.counts)
+        if c and i in reader.id_to_name
+    }
+    imu_name = opts.topics.get(
+        Role.IMU,
+        "IMU" if opts.imu_instance == 0 or "IMU2" not in counts else f"IMU{opts.imu_instance + 1}",
+    )
     gps_name = opts.topics.get(Role.GNSS, "GPS")
     for role, name in ((Role.IMU, imu_name), (Role.GNSS, gps_name)):
         if role in opts.topics and name not in counts:
-            raise LogFormatError(f"{path}: message {name!r} given for {role.value} is not in the log "
-                                 f"(messages: {', '.join(sorted(counts))})")
+            raise LogFormatError(
+                f"{path}: message {name!r} given for {role.value} is not in the log "
+                f"(messages: {', '.join(sorted(counts))})"
+            )
     wanted = [imu_name, gps_name, "GPA"]
     rows: dict[str, list[dict[str, Any]]] = {n: [] for n in wanted}
     n = 0
@@ -67,8 +77,10 @@ def read_dataflash(path: Path, opts: ImportOptions) -> RawLog:
             n += 1
     except Exception as err:  # a corrupt record: pymavlink raises struct.error, IndexError ...
         if not opts.allow_partial:
-            raise LogFormatError(f"{path}: record {n}: cannot decode ({type(err).__name__}: {err}); use "
-                                 f"--allow-partial to keep the {n} records read") from err
+            raise LogFormatError(
+                f"{path}: record {n}: cannot decode ({type(err).__name__}: {err}); use "
+                f"--allow-partial to keep the {n} records read"
+            ) from err
         partial = f"read stopped after {n} records ({type(err).__name__}: {err})"
     imu = pd.DataFrame(rows[imu_name])
     imu_label = imu_name
@@ -82,12 +94,29 @@ def read_dataflash(path: Path, opts: ImportOptions) -> RawLog:
         if len(imu):
             acc = imu[["AccX", "AccY", "AccZ"]].to_numpy(float) @ FLU_R_FRD.T
             gyr = imu[["GyrX", "GyrY", "GyrZ"]].to_numpy(float) @ FLU_R_FRD.T
-            df = pd.DataFrame({"stamp_ns": imu["TimeUS"].to_numpy(np.int64) * 1000, "ax": acc[:, 0],
-                               "ay": acc[:, 1], "az": acc[:, 2], "wx": gyr[:, 0], "wy": gyr[:, 1],
-                               "wz": gyr[:, 2], "msg_index": np.arange(len(imu))})
-            streams.append(RawStream(Role.IMU, imu_label, f"ardupilot/{imu_name}",
-                                     df, AccelUnit.MPS2, GyroUnit.RADPS,
-                                     [f"{imu_name} instance {opts.imu_instance}: GyrX..Z, AccX..Z; body FRD -> FLU"]))
+            df = pd.DataFrame(
+                {
+                    "stamp_ns": imu["TimeUS"].to_numpy(np.int64) * 1000,
+                    "ax": acc[:, 0],
+                    "ay": acc[:, 1],
+                    "az": acc[:, 2],
+                    "wx": gyr[:, 0],
+                    "wy": gyr[:, 1],
+                    "wz": gyr[:, 2],
+                    "msg_index": np.arange(len(imu)),
+                }
+            )
+            streams.append(
+                RawStream(
+                    Role.IMU,
+                    imu_label,
+                    f"ardupilot/{imu_name}",
+                    df,
+                    AccelUnit.MPS2,
+                    GyroUnit.RADPS,
+                    [f"{imu_name} instance {opts.imu_instance}: GyrX..Z, AccX..Z; body FRD -> FLU"],
+                )
+            )
         gps = pd.DataFrame(rows[gps_name])
         gps_label = gps_name
         if "I" in gps.columns:
@@ -96,8 +125,10 @@ def read_dataflash(path: Path, opts: ImportOptions) -> RawLog:
         if len(gps):
             streams.append(_gnss(gps, pd.DataFrame(rows["GPA"]), gps_label, extra))
     except KeyError as err:
-        raise LogFormatError(f"{path}: message {imu_name}/{gps_name}: field {err} missing (expected the "
-                             f"ArduPilot layout)") from err
+        raise LogFormatError(
+            f"{path}: message {imu_name}/{gps_name}: field {err} missing (expected the "
+            f"ArduPilot layout)"
+        ) from err
     used = {s.source: s.role for s in streams}
     for name, c in sorted(counts.items()):
         if name in rows and rows[name]:
@@ -108,37 +139,63 @@ def read_dataflash(path: Path, opts: ImportOptions) -> RawLog:
                 st = g["TimeUS"].to_numpy(np.int64) * 1000
                 topics.append(TopicInfo(label, f"ardupilot/{name}", st, used.get(label)))
         else:
-            topics.append(TopicInfo(name, f"ardupilot/{name}", np.zeros(0, np.int64), None, count=c))
-    return RawLog(path=str(path), format="ardupilot-dataflash", time_scale="ardupilot-boot", streams=streams,
-                  topics=topics, partial=partial, extra=extra,
-                  notes=["read with pymavlink; stamps are TimeUS (microseconds since boot)"])
+            topics.append(
+                TopicInfo(name, f"ardupilot/{name}", np.zeros(0, np.int64), None, count=c)
+            )
+    return RawLog(
+        path=str(path),
+        format="ardupilot-dataflash",
+        time_scale="ardupilot-boot",
+        streams=streams,
+        topics=topics,
+        partial=partial,
+        extra=extra,
+        notes=["read with pymavlink; stamps are TimeUS (microseconds since boot)"],
+    )
 
 
 def _gnss(gps: pd.DataFrame, gpa: pd.DataFrame, name: str, extra: dict[str, Any]) -> RawStream:
     stamp = gps["TimeUS"].to_numpy(np.int64) * 1000
     crs = np.deg2rad(gps["GCrs"].to_numpy(float))
     spd = gps["Spd"].to_numpy(float)
-    df = pd.DataFrame({"stamp_ns": stamp, "lat": gps["Lat"].to_numpy(float), "lon": gps["Lng"].to_numpy(float),
-                       "h": gps["Alt"].to_numpy(float), "fix_ok": gps["Status"].to_numpy(int) >= 3,
-                       "ve": spd * np.sin(crs), "vn": spd * np.cos(crs), "vu": -gps["VZ"].to_numpy(float),
-                       "msg_index": np.arange(len(gps)), "fix_type": gps["Status"].to_numpy(int),
-                       "satellites_used": gps["NSats"].to_numpy(int)})
+    df = pd.DataFrame(
+        {
+            "stamp_ns": stamp,
+            "lat": gps["Lat"].to_numpy(float),
+            "lon": gps["Lng"].to_numpy(float),
+            "h": gps["Alt"].to_numpy(float),
+            "fix_ok": gps["Status"].to_numpy(int) >= 3,
+            "ve": spd * np.sin(crs),
+            "vn": spd * np.cos(crs),
+            "vu": -gps["VZ"].to_numpy(float),
+            "msg_index": np.arange(len(gps)),
+            "fix_type": gps["Status"].to_numpy(int),
+            "satellites_used": gps["NSats"].to_numpy(int),
+        }
+    )
     notes = ["GPS Lat/Lng/Alt; velocity from Spd, GCrs, VZ (down) -> ENU; Status < 3 dropped"]
     if len(gpa):
         if "I" in gpa.columns:
             gpa = gpa.loc[gpa["I"] == 0]
         acc = gpa.drop_duplicates("TimeUS").set_index("TimeUS")
         idx = gps["TimeUS"].to_numpy()
-        get = lambda c: acc[c].reindex(idx).to_numpy(float) if c in acc.columns else np.full(len(idx), np.nan)  # noqa: E731
+
+        def get(c: str) -> np.ndarray:
+            return acc[c].reindex(idx).to_numpy(float) if c in acc.columns else np.full(len(idx), np.nan)
+
         df["std_e"] = df["std_n"] = get("HAcc")
         df["std_u"] = get("VAcc")
         df["std_ve"] = df["std_vn"] = df["std_vu"] = get("SAcc")
         und = get("Und")
         if np.isfinite(und).any() and np.nanmax(np.abs(und)) > 0:
             df["h"] = df["h"].to_numpy() - np.nan_to_num(und)
-            notes.append("h = Alt (MSL) - GPA.Und (Und = MSL - ellipsoid height, as ArduPilot logs it): ellipsoidal")
+            notes.append(
+                "h = Alt (MSL) - GPA.Und (Und = MSL - ellipsoid height, as ArduPilot logs it): ellipsoidal"
+            )
         else:
-            notes.append("h is Alt above mean sea level: the log has no undulation, so it is NOT ellipsoidal")
+            notes.append(
+                "h is Alt above mean sea level: the log has no undulation, so it is NOT ellipsoidal"
+            )
         notes.append("GPA HAcc/VAcc/SAcc as 1-sigma")
     else:
         notes.append("h is Alt above mean sea level (no GPA records)")

@@ -13,7 +13,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-
 import pandas as pd
 import yaml
 
@@ -78,30 +77,37 @@ class LogSummary:
     def streams(self) -> dict[str, str]:
         """Stream name -> topic that fgnav would use."""
         order = list(Role)
-        used = sorted((t for t in self.topics if t.role is not None), key=lambda t: order.index(t.role))
-        return {t.role.value: t.name for t in used}
+        used = sorted((order.index(t.role), t.role.value, t.name) for t in self.topics if t.role is not None)
+        return {role: name for _, role, name in used}
 
     def to_text(self) -> str:
-        """A human-readable table (what ``fgnav inspect`` prints)."""
-        lines = [f"{self.path}: {self.format}, time scale {self.time_scale}, "
-                 f"span {self.end_s - self.start_s:.3f} s ({self.start_s:.3f} -> {self.end_s:.3f})"]
+        """Render the human-readable table that ``fgnav inspect`` prints."""
+        lines = [
+            f"{self.path}: {self.format}, time scale {self.time_scale}, "
+            f"span {self.end_s - self.start_s:.3f} s ({self.start_s:.3f} -> {self.end_s:.3f})"
+        ]
         if self.partial:
             lines.append(f"PARTIAL: {self.partial}")
         w = max([5, *(len(t.name) for t in self.topics)])
         wt = max([4, *(len(t.msgtype) for t in self.topics)])
-        lines.append(f"{'topic':<{w}}  {'type':<{wt}}  {'count':>8}  {'rate Hz':>8}  {'span s':>9}  "
-                     f"{'gaps':>4}  {'max gap s':>9}  used as")
+        lines.append(
+            f"{'topic':<{w}}  {'type':<{wt}}  {'count':>8}  {'rate Hz':>8}  {'span s':>9}  "
+            f"{'gaps':>4}  {'max gap s':>9}  used as"
+        )
         for t in self.topics:
-            lines.append(f"{t.name:<{w}}  {t.msgtype:<{wt}}  {t.count:>8}  {t.rate_hz:>8.2f}  "
-                         f"{t.end_s - t.start_s:>9.3f}  {t.gaps:>4}  {t.max_gap_s:>9.3f}  "
-                         f"{t.role.value if t.role else '-'}")
+            lines.append(
+                f"{t.name:<{w}}  {t.msgtype:<{wt}}  {t.count:>8}  {t.rate_hz:>8.2f}  "
+                f"{t.end_s - t.start_s:>9.3f}  {t.gaps:>4}  {t.max_gap_s:>9.3f}  "
+                f"{t.role.value if t.role else '-'}"
+            )
         used = ", ".join(f"{k}={v}" for k, v in self.streams.items()) or "none (no IMU found)"
         lines.append(f"fgnav would use: {used}")
         return "\n".join(lines)
 
 
-def inspect_log(path: str | Path, *, extra: Sequence[str | Path] = (),
-                options: ImportOptions | None = None) -> LogSummary:
+def inspect_log(
+    path: str | Path, *, extra: Sequence[str | Path] = (), options: ImportOptions | None = None
+) -> LogSummary:
     """Summarize a log: topics, types, counts, rates, span, gaps and the streams fgnav would use.
 
     Args:
@@ -119,29 +125,56 @@ def inspect_log(path: str | Path, *, extra: Sequence[str | Path] = (),
         st = np.sort(t.stamps_ns)
         n = len(st) if t.count is None else t.count
         if len(st) < n:  # stamps not read: count only
-            tops.append(TopicSummary(t.name, t.msgtype, n, float("nan"), float("nan"), float("nan"), 0,
-                                     float("nan"), t.role))
+            tops.append(
+                TopicSummary(
+                    t.name,
+                    t.msgtype,
+                    n,
+                    float("nan"),
+                    float("nan"),
+                    float("nan"),
+                    0,
+                    float("nan"),
+                    t.role,
+                )
+            )
             continue
         span = (st[-1] - st[0]) / 1e9 if n > 1 else 0.0
         dts = np.diff(st) / 1e9
-        tops.append(TopicSummary(name=t.name, msgtype=t.msgtype, count=n,
-                                 rate_hz=(n - 1) / span if span > 0 else 0.0,
-                                 start_s=st[0] / 1e9 if n else float("nan"),
-                                 end_s=st[-1] / 1e9 if n else float("nan"),
-                                 gaps=len(gaps(st, max_gap_s=opts.max_gap_s)),
-                                 max_gap_s=float(dts.max()) if n > 1 else 0.0, role=t.role))
+        tops.append(
+            TopicSummary(
+                name=t.name,
+                msgtype=t.msgtype,
+                count=n,
+                rate_hz=(n - 1) / span if span > 0 else 0.0,
+                start_s=st[0] / 1e9 if n else float("nan"),
+                end_s=st[-1] / 1e9 if n else float("nan"),
+                gaps=len(gaps(st, max_gap_s=opts.max_gap_s)),
+                max_gap_s=float(dts.max()) if n > 1 else 0.0,
+                role=t.role,
+            )
+        )
     starts = [t.start_s for t in tops if t.count and np.isfinite(t.start_s)]
     ends = [t.end_s for t in tops if t.count and np.isfinite(t.end_s)]
-    return LogSummary(path=raw.path, format=raw.format, time_scale=raw.time_scale, topics=tuple(tops),
-                      start_s=min(starts, default=float("nan")), end_s=max(ends, default=float("nan")),
-                      partial=raw.partial)
+    return LogSummary(
+        path=raw.path,
+        format=raw.format,
+        time_scale=raw.time_scale,
+        topics=tuple(tops),
+        start_s=min(starts, default=float("nan")),
+        end_s=max(ends, default=float("nan")),
+        partial=raw.partial,
+    )
 
 
-_OUTPUT_NAMES = tuple(f"{s}.{ext}" for s in STREAMS for ext in ("csv", "parquet")) + ("flight.yaml",)
+_OUTPUT_NAMES = tuple(f"{s}.{ext}" for s in STREAMS for ext in ("csv", "parquet")) + (
+    "flight.yaml",
+)
 
 
-def write_flight_dir(flight: Flight, out_dir: str | Path, *, overwrite: bool = False,
-                     parquet: bool = True) -> list[Path]:
+def write_flight_dir(
+    flight: Flight, out_dir: str | Path, *, overwrite: bool = False, parquet: bool = True
+) -> list[Path]:
     """Write a flight folder (CSV contract, Parquet copies, ``flight.yaml``) atomically.
 
     CSV files follow the contract (``docs/formats.md``); floats are written in their shortest
@@ -172,8 +205,9 @@ def write_flight_dir(flight: Flight, out_dir: str | Path, *, overwrite: bool = F
             _write_csv(df, tmp / f"{name}.csv")
             if parquet:
                 df.to_parquet(tmp / f"{name}.parquet", index=False)
-        (tmp / "flight.yaml").write_text(yaml.safe_dump(_plain(dict(flight.meta)), sort_keys=False),
-                                         encoding="utf-8")
+        (tmp / "flight.yaml").write_text(
+            yaml.safe_dump(_plain(dict(flight.meta)), sort_keys=False), encoding="utf-8"
+        )
         names = sorted(p.name for p in tmp.iterdir())
         if not out.exists():
             os.rename(tmp, out)
@@ -197,8 +231,11 @@ def _write_csv(df: pd.DataFrame, path: Path) -> None:
 
     with open(path, "wb") as fh:
         fh.write((",".join(map(str, df.columns)) + "\n").encode())
-        pacsv.write_csv(pa.Table.from_pandas(df, preserve_index=False), fh,
-                        pacsv.WriteOptions(include_header=False, quoting_style="needed"))
+        pacsv.write_csv(
+            pa.Table.from_pandas(df, preserve_index=False),
+            fh,
+            pacsv.WriteOptions(include_header=False, quoting_style="needed"),
+        )
 
 
 def errno_exists() -> int:
@@ -223,9 +260,16 @@ class ImportResult:
     files: tuple[Path, ...]
 
 
-def import_log(path: str | Path, out_dir: str | Path, *, extra: Sequence[str | Path] = (),
-               options: ImportOptions | None = None, rig: Rig | None = None, overwrite: bool = False,
-               parquet: bool = True) -> ImportResult:
+def import_log(
+    path: str | Path,
+    out_dir: str | Path,
+    *,
+    extra: Sequence[str | Path] = (),
+    options: ImportOptions | None = None,
+    rig: Rig | None = None,
+    overwrite: bool = False,
+    parquet: bool = True,
+) -> ImportResult:
     """Import a log into a normalized flight folder.
 
     Args:
@@ -251,7 +295,12 @@ def import_log(path: str | Path, out_dir: str | Path, *, extra: Sequence[str | P
                 raise FileExistsError(errno_exists(), "exists", str(out / n))
     flight = read_log(path, options, rig=rig, extra=extra)
     if not isinstance(flight.meta.get("time_base"), dict):  # a flight folder copied through
-        flight = Flight(imu=flight.imu, gnss=flight.gnss, laser=flight.laser, radar=flight.radar,
-                        meta={**flight.meta, "source": str(path)})
+        flight = Flight(
+            imu=flight.imu,
+            gnss=flight.gnss,
+            laser=flight.laser,
+            radar=flight.radar,
+            meta={**flight.meta, "source": str(path)},
+        )
     files = write_flight_dir(flight, out, overwrite=overwrite, parquet=parquet)
     return ImportResult(flight=flight, out_dir=out, files=tuple(files))

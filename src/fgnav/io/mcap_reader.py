@@ -23,7 +23,16 @@ from typing import Any
 import numpy as np
 
 from fgnav.errors import LogFormatError
-from fgnav.io.raw import AccelUnit, GyroUnit, ImportOptions, RawLog, RawStream, Role, TopicInfo, norm_msgtype
+from fgnav.io.raw import (
+    AccelUnit,
+    GyroUnit,
+    ImportOptions,
+    RawLog,
+    RawStream,
+    Role,
+    TopicInfo,
+    norm_msgtype,
+)
 from fgnav.io.rosmsg import TRACK_FIELDS, imu_frame, rows_from_messages, track_mapping
 from fgnav.io.topics import Candidate, assign_roles
 
@@ -33,7 +42,9 @@ logger = logging.getLogger(__name__)
 def _schema_fields(schema: Any) -> tuple[str, ...]:
     if schema is None:
         return ()
-    text = schema.data.decode("utf-8", "replace") if isinstance(schema.data, bytes | bytearray) else ""
+    text = (
+        schema.data.decode("utf-8", "replace") if isinstance(schema.data, bytes | bytearray) else ""
+    )
     if schema.encoding == "jsonschema":
         try:
             return tuple(json.loads(text).get("properties", {}))
@@ -59,8 +70,10 @@ def _summary(f: Any) -> Any:
 
 def _decoder(encoding: str, schema: Any) -> Callable[[bytes], Any] | None:
     if encoding == "json":
+
         def dec(data: bytes) -> Any:
             return json.loads(data, object_hook=lambda d: SimpleNamespace(**d))
+
         return dec
     if encoding == "ros1":
         from mcap_ros1.decoder import DecoderFactory as Ros1Factory
@@ -108,16 +121,22 @@ def read_mcap(path: Path, opts: ImportOptions) -> RawLog:
                 fast = _indexed(f, summary, set(roles))
             except errors as err:
                 if not opts.allow_partial:
-                    raise LogFormatError(f"{path}: a chunk listed in the summary is unreadable "
-                                         f"({type(err).__name__}: {err}); the file is corrupt (use "
-                                         f"--allow-partial to read what is left)") from err
+                    raise LogFormatError(
+                        f"{path}: a chunk listed in the summary is unreadable "
+                        f"({type(err).__name__}: {err}); the file is corrupt (use "
+                        f"--allow-partial to read what is left)"
+                    ) from err
                 logger.warning("%s: %s; reading sequentially", path, err)
                 f.seek(0)
         if fast is not None:
             channels, schemas = dict(summary.channels), dict(summary.schemas)
             stamps, raws = fast
         try:
-            for rec in (() if fast is not None else StreamReader(f, skip_magic=False, validate_crcs=True).records):
+            for rec in (
+                ()
+                if fast is not None
+                else StreamReader(f, skip_magic=False, validate_crcs=True).records
+            ):
                 if isinstance(rec, Schema):
                     schemas[rec.id] = rec
                 elif isinstance(rec, Channel):
@@ -130,7 +149,9 @@ def read_mcap(path: Path, opts: ImportOptions) -> RawLog:
                     stamps.setdefault(rec.id, [])
                 elif isinstance(rec, Message):
                     if rec.channel_id not in channels:
-                        raise LogFormatError(f"{path}: message {n} refers to unknown channel {rec.channel_id}")
+                        raise LogFormatError(
+                            f"{path}: message {n} refers to unknown channel {rec.channel_id}"
+                        )
                     stamps[rec.channel_id].append(rec.log_time)
                     if rec.channel_id in roles:
                         raws.setdefault(rec.channel_id, []).append(rec.data)
@@ -138,23 +159,52 @@ def read_mcap(path: Path, opts: ImportOptions) -> RawLog:
         except errors as err:
             detail = f"{type(err).__name__}: {err}" if str(err) else type(err).__name__
             if n == 0 and not channels:
-                why = "truncated before its first complete chunk" if isinstance(err, EOFError | EndOfFile) else \
-                    "not a readable MCAP file"
+                why = (
+                    "truncated before its first complete chunk"
+                    if isinstance(err, EOFError | EndOfFile)
+                    else "not a readable MCAP file"
+                )
                 raise LogFormatError(f"{path}: {why} ({detail})") from err
             if not opts.allow_partial:
-                raise LogFormatError(f"{path}: message {n}: the file is truncated or corrupt ({detail}); "
-                                     f"use --allow-partial to keep the {n} messages read") from err
+                raise LogFormatError(
+                    f"{path}: message {n}: the file is truncated or corrupt ({detail}); "
+                    f"use --allow-partial to keep the {n} messages read"
+                ) from err
             partial = f"read stopped after {n} messages ({detail})"
             logger.warning("%s: %s", path, partial)
     roles = {cid: r for cid, r in roles.items() if cid in channels}
-    streams = [_decode(path, channels[cid], schemas.get(channels[cid].schema_id), role, raws.get(cid, []),
-                       np.asarray(stamps[cid], np.int64), opts) for cid, role in roles.items()]
-    topics = [TopicInfo(c.topic, _type(c, schemas), np.asarray(stamps[cid], np.int64), roles.get(cid))
-              for cid, c in channels.items()]
-    profile = "ros2" if any(c.message_encoding == "cdr" for c in channels.values()) else "ros1" if any(
-        c.message_encoding == "ros1" for c in channels.values()) else "json"
-    return RawLog(path=str(path), format=f"mcap-{profile}", time_scale="unix", streams=streams, topics=topics,
-                  partial=partial, notes=["read with mcap (streaming); schemas from the file"])
+    streams = [
+        _decode(
+            path,
+            channels[cid],
+            schemas.get(channels[cid].schema_id),
+            role,
+            raws.get(cid, []),
+            np.asarray(stamps[cid], np.int64),
+            opts,
+        )
+        for cid, role in roles.items()
+    ]
+    topics = [
+        TopicInfo(c.topic, _type(c, schemas), np.asarray(stamps[cid], np.int64), roles.get(cid))
+        for cid, c in channels.items()
+    ]
+    profile = (
+        "ros2"
+        if any(c.message_encoding == "cdr" for c in channels.values())
+        else "ros1"
+        if any(c.message_encoding == "ros1" for c in channels.values())
+        else "json"
+    )
+    return RawLog(
+        path=str(path),
+        format=f"mcap-{profile}",
+        time_scale="unix",
+        streams=streams,
+        topics=topics,
+        partial=partial,
+        notes=["read with mcap (streaming); schemas from the file"],
+    )
 
 
 _MSG_HEAD = struct.Struct("<HIQQ")
@@ -162,7 +212,9 @@ _REC_HEAD = struct.Struct("<BQ")
 _CHUNK_HEAD = struct.Struct("<QQQII")
 
 
-def _indexed(f: Any, summary: Any, wanted: set[int]) -> tuple[dict[int, list[int]], dict[int, list[bytes]]]:
+def _indexed(
+    f: Any, summary: Any, wanted: set[int]
+) -> tuple[dict[int, list[int]], dict[int, list[bytes]]]:
     """Log stamps of every channel and payloads of ``wanted`` ones, chunk by chunk from the summary.
 
     One read and one decompression per chunk, then a flat walk over its records: much cheaper than
@@ -179,10 +231,15 @@ def _indexed(f: Any, summary: Any, wanted: set[int]) -> tuple[dict[int, list[int
         if len(rec) != ci.chunk_length:
             raise EOFError(f"chunk at byte {ci.chunk_start_offset} is cut short")
         _, _, size, crc, clen = _CHUNK_HEAD.unpack_from(rec, 9)
-        comp = rec[41:41 + clen].decode()
-        body = rec[41 + clen + 8:]
-        buf = zstandard.decompress(body, size) if comp == "zstd" else lz4.frame.decompress(body) \
-            if comp == "lz4" else body
+        comp = rec[41 : 41 + clen].decode()
+        body = rec[41 + clen + 8 :]
+        buf = (
+            zstandard.decompress(body, size)
+            if comp == "zstd"
+            else lz4.frame.decompress(body)
+            if comp == "lz4"
+            else body
+        )
         if crc and zlib.crc32(buf) != crc:
             raise ValueError(f"chunk at byte {ci.chunk_start_offset}: CRC mismatch")
         off, end = 0, len(buf)
@@ -193,7 +250,7 @@ def _indexed(f: Any, summary: Any, wanted: set[int]) -> tuple[dict[int, list[int
                 cid, _, log_time, _ = _MSG_HEAD.unpack_from(buf, start)
                 stamps[cid].append(log_time)
                 if cid in raws:
-                    raws[cid].append(buf[start + 22:start + length])
+                    raws[cid].append(buf[start + 22 : start + length])
             off = start + length
     return stamps, raws
 
@@ -203,42 +260,82 @@ def _type(channel: Any, schemas: dict[int, Any]) -> str:
     return norm_msgtype(s.name) if s is not None else "(no schema)"
 
 
-def _roles(path: Path, channels: dict[int, Any], schemas: dict[int, Any], counts: dict[int, int] | None,
-           opts: ImportOptions) -> dict[int, Role]:
-    cands = [Candidate(c.topic, _type(c, schemas), (counts or {}).get(cid, 1),
-                       _schema_fields(schemas.get(c.schema_id))) for cid, c in channels.items()]
+def _roles(
+    path: Path,
+    channels: dict[int, Any],
+    schemas: dict[int, Any],
+    counts: dict[int, int] | None,
+    opts: ImportOptions,
+) -> dict[int, Role]:
+    cands = [
+        Candidate(
+            c.topic,
+            _type(c, schemas),
+            (counts or {}).get(cid, 1),
+            _schema_fields(schemas.get(c.schema_id)),
+        )
+        for cid, c in channels.items()
+    ]
     by_topic = assign_roles(cands, opts, path=str(path))
     return {cid: by_topic[c.topic] for cid, c in channels.items() if c.topic in by_topic}
 
 
-def _decode(path: Path, channel: Any, schema: Any, role: Role, raws: list[bytes], recv: np.ndarray,
-            opts: ImportOptions) -> RawStream:
+def _decode(
+    path: Path,
+    channel: Any,
+    schema: Any,
+    role: Role,
+    raws: list[bytes],
+    recv: np.ndarray,
+    opts: ImportOptions,
+) -> RawStream:
     topic, enc = channel.topic, channel.message_encoding
     msgtype = norm_msgtype(schema.name) if schema is not None else "(no schema)"
     try:
         dec = _decoder(enc, schema)
     except Exception as err:  # the decoder factories raise assorted errors on bad schemas
-        raise LogFormatError(f"{path}: topic {topic}: cannot build a {enc} decoder for {msgtype} "
-                             f"({type(err).__name__}: {err})") from err
+        raise LogFormatError(
+            f"{path}: topic {topic}: cannot build a {enc} decoder for {msgtype} "
+            f"({type(err).__name__}: {err})"
+        ) from err
     if dec is None:
-        raise LogFormatError(f"{path}: topic {topic}: message encoding {enc!r} is not supported "
-                             f"(supported: ros1, cdr, json)")
+        raise LogFormatError(
+            f"{path}: topic {topic}: message encoding {enc!r} is not supported "
+            f"(supported: ros1, cdr, json)"
+        )
 
     def one(i: int, raw: bytes) -> Any:
         try:
             return dec(raw)
         except Exception as err:  # decoders raise struct.error, IndexError, UnicodeDecodeError ...
-            raise LogFormatError(f"{path}: topic {topic} message {i}: cannot decode {msgtype} "
-                                 f"({type(err).__name__}: {err})") from err
+            raise LogFormatError(
+                f"{path}: topic {topic} message {i}: cannot decode {msgtype} "
+                f"({type(err).__name__}: {err})"
+            ) from err
 
     df = None
     if role is Role.IMU and raws and enc in ("ros1", "cdr"):
         df = imu_frame(raws, recv, one(0, raws[0]), cdr=enc == "cdr")
     if df is None:
-        mapping = track_mapping(msgtype, topic, opts.tracks) if role in (Role.LASER, Role.RADAR) else None
-        df = rows_from_messages(role, msgtype, topic, [one(i, r) for i, r in enumerate(raws)], recv,
-                                path=str(path), mapping=mapping)
+        mapping = (
+            track_mapping(msgtype, topic, opts.tracks) if role in (Role.LASER, Role.RADAR) else None
+        )
+        df = rows_from_messages(
+            role,
+            msgtype,
+            topic,
+            [one(i, r) for i, r in enumerate(raws)],
+            recv,
+            path=str(path),
+            mapping=mapping,
+        )
         if mapping is not None and mapping.station is not None:
             df["station"] = mapping.station
-    return RawStream(role=role, source=topic, msgtype=msgtype, data=df, accel_unit=AccelUnit.AUTO,
-                     gyro_unit=GyroUnit.AUTO)
+    return RawStream(
+        role=role,
+        source=topic,
+        msgtype=msgtype,
+        data=df,
+        accel_unit=AccelUnit.AUTO,
+        gyro_unit=GyroUnit.AUTO,
+    )

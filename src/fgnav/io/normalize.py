@@ -45,10 +45,25 @@ ABSURD_SIGMA_POS = 1000.0
 ABSURD_SIGMA_VEL = 100.0
 """A GNSS velocity sigma above this [m/s] is treated as missing."""
 TIME_JUMP_S = 3600.0
-_VALUE_COLUMNS = {Role.IMU: IMU_COLUMNS[1:], Role.GNSS: GNSS_COLUMNS[1:], Role.GNSS_VEL: ("ve", "vn", "vu"),
-                  Role.LASER: TRACK_COLUMNS[1:], Role.RADAR: TRACK_COLUMNS[1:]}
-_INTERNAL = ("stamp_ns", "recv_ns", "msg_index", "fix_ok", "var_e", "var_n", "var_u", "var_ve", "var_vn",
-             "var_vu")
+_VALUE_COLUMNS = {
+    Role.IMU: IMU_COLUMNS[1:],
+    Role.GNSS: GNSS_COLUMNS[1:],
+    Role.GNSS_VEL: ("ve", "vn", "vu"),
+    Role.LASER: TRACK_COLUMNS[1:],
+    Role.RADAR: TRACK_COLUMNS[1:],
+}
+_INTERNAL = (
+    "stamp_ns",
+    "recv_ns",
+    "msg_index",
+    "fix_ok",
+    "var_e",
+    "var_n",
+    "var_u",
+    "var_ve",
+    "var_vn",
+    "var_vu",
+)
 
 
 class _Steps:
@@ -80,8 +95,10 @@ def _choose_stamps(df: pd.DataFrame, stamp: StampSource, steps: _Steps) -> pd.Da
     zero = df["stamp_ns"].to_numpy() <= 0
     if zero.any():
         first = int(df["msg_index"].to_numpy()[np.flatnonzero(zero)[0]])
-        steps.warn(f"{int(zero.sum())} message(s) have a zero header stamp (first: message {first}); "
-                   f"their receive time is used")
+        steps.warn(
+            f"{int(zero.sum())} message(s) have a zero header stamp (first: message {first}); "
+            f"their receive time is used"
+        )
         df = df.assign(stamp_ns=np.where(zero, df["recv_ns"].to_numpy(), df["stamp_ns"].to_numpy()))
     return df
 
@@ -93,8 +110,10 @@ def _drop_nonfinite(df: pd.DataFrame, cols: tuple[str, ...], steps: _Steps) -> p
     if bad.any():
         i = np.flatnonzero(bad)[0]
         col = present[int(np.flatnonzero(~np.isfinite(vals[i]))[0])]
-        steps.warn(f"{int(bad.sum())} message(s) with NaN/inf values dropped (first: message "
-                   f"{int(df['msg_index'].iloc[i])}, {col}={vals[i, present.index(col)]})")
+        steps.warn(
+            f"{int(bad.sum())} message(s) with NaN/inf values dropped (first: message "
+            f"{int(df['msg_index'].iloc[i])}, {col}={vals[i, present.index(col)]})"
+        )
         df = df.loc[~bad]
     return df
 
@@ -103,8 +122,10 @@ def _order(df: pd.DataFrame, cols: tuple[str, ...], steps: _Steps) -> pd.DataFra
     stamps = df["stamp_ns"].to_numpy(np.int64)
     back = np.flatnonzero(np.diff(stamps) < 0)
     if len(back):
-        steps.warn(f"stamps go backwards {len(back)} time(s) (first: message "
-                   f"{int(df['msg_index'].iloc[back[0] + 1])}); sorted by stamp")
+        steps.warn(
+            f"stamps go backwards {len(back)} time(s) (first: message "
+            f"{int(df['msg_index'].iloc[back[0] + 1])}); sorted by stamp"
+        )
         df = df.sort_values("stamp_ns", kind="stable")
     present = ["stamp_ns", *[c for c in cols if c in df.columns]]
     exact = df.duplicated(subset=present, keep="first").to_numpy()
@@ -113,8 +134,10 @@ def _order(df: pd.DataFrame, cols: tuple[str, ...], steps: _Steps) -> pd.DataFra
         df = df.loc[~exact]
     same = df.duplicated(subset=["stamp_ns"], keep="first").to_numpy()
     if same.any():
-        steps.warn(f"{int(same.sum())} message(s) repeat an earlier stamp with other values (first: "
-                   f"message {int(df['msg_index'].iloc[np.flatnonzero(same)[0]])}); the first is kept")
+        steps.warn(
+            f"{int(same.sum())} message(s) repeat an earlier stamp with other values (first: "
+            f"message {int(df['msg_index'].iloc[np.flatnonzero(same)[0]])}); the first is kept"
+        )
         df = df.loc[~same]
     return df
 
@@ -142,11 +165,15 @@ def _report_gaps(df: pd.DataFrame, opts: ImportOptions, steps: _Steps) -> dict[s
     found = gaps(stamps, max_gap_s=opts.max_gap_s)
     jumps = [g for g in found if g[1] > TIME_JUMP_S]
     if jumps:
-        steps.warn(f"{len(jumps)} time jump(s) of more than {TIME_JUMP_S:.0f} s (largest "
-                   f"{max(j[1] for j in jumps):.1f} s)")
+        steps.warn(
+            f"{len(jumps)} time jump(s) of more than {TIME_JUMP_S:.0f} s (largest "
+            f"{max(j[1] for j in jumps):.1f} s)"
+        )
     if found:
-        steps.note(f"{len(found)} gap(s) longer than max({opts.max_gap_s} s, 5 median intervals); "
-                   f"largest {max(g[1] for g in found):.3f} s")
+        steps.note(
+            f"{len(found)} gap(s) longer than max({opts.max_gap_s} s, 5 median intervals); "
+            f"largest {max(g[1] for g in found):.3f} s"
+        )
     return {"count": len(found), "largest_s": max((g[1] for g in found), default=0.0)}
 
 
@@ -169,7 +196,9 @@ def quiet_window_accel(acc: np.ndarray, *, window: int) -> float:
     return float(np.median(blocks[best]))
 
 
-def detect_units(acc: np.ndarray, gyro: np.ndarray, rate_hz: float) -> tuple[AccelUnit, GyroUnit, float]:
+def detect_units(
+    acc: np.ndarray, gyro: np.ndarray, rate_hz: float
+) -> tuple[AccelUnit, GyroUnit, float]:
     """Guess IMU units from the data.
 
     Args:
@@ -182,13 +211,21 @@ def detect_units(acc: np.ndarray, gyro: np.ndarray, rate_hz: float) -> tuple[Acc
         static-segment |a| it was based on.
     """
     static = quiet_window_accel(acc, window=max(10, int(round(rate_hz))))
-    accel = AccelUnit.G if 0.75 < static < 1.3 else AccelUnit.MPS2 if 7.0 < static < 13.0 else AccelUnit.AUTO
+    accel = (
+        AccelUnit.G
+        if 0.75 < static < 1.3
+        else AccelUnit.MPS2
+        if 7.0 < static < 13.0
+        else AccelUnit.AUTO
+    )
     high = float(np.percentile(np.linalg.norm(gyro, axis=1), 99.9)) if len(gyro) else 0.0
     gunit = GyroUnit.DEGPS if high > 10.0 else GyroUnit.AUTO
     return accel, gunit, static
 
 
-def _imu_units(df: pd.DataFrame, stream: RawStream, opts: ImportOptions, steps: _Steps) -> pd.DataFrame:
+def _imu_units(
+    df: pd.DataFrame, stream: RawStream, opts: ImportOptions, steps: _Steps
+) -> pd.DataFrame:
     acc = df[["ax", "ay", "az"]].to_numpy(float)
     gyro = df[["wx", "wy", "wz"]].to_numpy(float)
     span = (df["stamp_ns"].iloc[-1] - df["stamp_ns"].iloc[0]) / 1e9 if len(df) > 1 else 0.0
@@ -201,23 +238,33 @@ def _imu_units(df: pd.DataFrame, stream: RawStream, opts: ImportOptions, steps: 
         if det_a is AccelUnit.G:
             steps.warn(f"accelerations look like g (static |a| = {static:.3f}); converted to m/s^2")
         elif det_a is AccelUnit.AUTO:
-            steps.warn(f"static |a| = {static:.3f} is neither about 1 g nor about 9.8 m/s^2; taken as m/s^2")
+            steps.warn(
+                f"static |a| = {static:.3f} is neither about 1 g nor about 9.8 m/s^2; taken as m/s^2"
+            )
     else:
         unit_a = declared_a
         if det_a not in (AccelUnit.AUTO, declared_a):
-            steps.warn(f"accelerations are declared in {declared_a.value} but the static |a| is "
-                       f"{static:.3f}; kept as declared")
+            steps.warn(
+                f"accelerations are declared in {declared_a.value} but the static |a| is "
+                f"{static:.3f}; kept as declared"
+            )
     if declared_g is GyroUnit.AUTO:
         unit_g = det_g if det_g is not GyroUnit.AUTO else GyroUnit.RADPS
         if det_g is GyroUnit.DEGPS:
-            steps.warn("angular rates above 10 rad/s for 0.1 % of samples look like deg/s; converted to rad/s")
+            steps.warn(
+                "angular rates above 10 rad/s for 0.1 % of samples look like deg/s; converted to rad/s"
+            )
     else:
         unit_g = declared_g
         if det_g is GyroUnit.DEGPS and declared_g is GyroUnit.RADPS:
-            steps.warn("angular rates are declared in rad/s but exceed 10 rad/s for 0.1 % of samples; "
-                       "kept as declared")
-    steps.items.append(f"units: accel {unit_a.value}, gyro {unit_g.value} (static |a| = {static:.3f} in the "
-                       f"source unit)")
+            steps.warn(
+                "angular rates are declared in rad/s but exceed 10 rad/s for 0.1 % of samples; "
+                "kept as declared"
+            )
+    steps.items.append(
+        f"units: accel {unit_a.value}, gyro {unit_g.value} (static |a| = {static:.3f} in the "
+        f"source unit)"
+    )
     if unit_a is AccelUnit.G:
         df = df.assign(ax=df["ax"] * G0, ay=df["ay"] * G0, az=df["az"] * G0)
         steps.note(f"accelerations converted from g (x {G0})")
@@ -227,8 +274,13 @@ def _imu_units(df: pd.DataFrame, stream: RawStream, opts: ImportOptions, steps: 
     return df
 
 
-def _sigmas(df: pd.DataFrame, prefix: str, defaults: tuple[float, float, float], absurd: float,
-            steps: _Steps) -> pd.DataFrame:
+def _sigmas(
+    df: pd.DataFrame,
+    prefix: str,
+    defaults: tuple[float, float, float],
+    absurd: float,
+    steps: _Steps,
+) -> pd.DataFrame:
     axes = ("e", "n", "u") if prefix == "" else ("ve", "vn", "vu")
     for ax, default in zip(axes, defaults, strict=True):
         var, std = f"var_{ax}", f"std_{ax}"
@@ -243,9 +295,11 @@ def _sigmas(df: pd.DataFrame, prefix: str, defaults: tuple[float, float, float],
         bad = ~missing & (~np.isfinite(s) | (s <= 0) | (s > absurd))
         if bad.any():
             i = np.flatnonzero(bad)[0]
-            steps.warn(f"{int(bad.sum())} {std} value(s) zero, negative, infinite or above {absurd:g} "
-                       f"(first: message {int(df['msg_index'].iloc[i])}, {s[i]:g}); replaced by the rig "
-                       f"default {default:g}")
+            steps.warn(
+                f"{int(bad.sum())} {std} value(s) zero, negative, infinite or above {absurd:g} "
+                f"(first: message {int(df['msg_index'].iloc[i])}, {s[i]:g}); replaced by the rig "
+                f"default {default:g}"
+            )
         if missing.any():
             steps.note(f"{int(missing.sum())} {std} value(s) unknown; rig default {default:g} used")
         if missing.all():
@@ -256,13 +310,22 @@ def _sigmas(df: pd.DataFrame, prefix: str, defaults: tuple[float, float, float],
 
 
 def _merge_velocity(gnss: pd.DataFrame, vel: pd.DataFrame, steps: _Steps) -> pd.DataFrame:
-    keep = ["stamp_ns", *[c for c in ("ve", "vn", "vu", "std_ve", "std_vn", "std_vu") if c in vel.columns]]
+    keep = [
+        "stamp_ns",
+        *[c for c in ("ve", "vn", "vu", "std_ve", "std_vn", "std_vu") if c in vel.columns],
+    ]
     tol = 50_000_000  # 50 ms: velocity and fix of one receiver epoch share (almost) the same stamp
-    merged = pd.merge_asof(gnss.drop(columns=[c for c in keep[1:] if c in gnss.columns]),
-                           vel[keep].sort_values("stamp_ns"), on="stamp_ns", direction="nearest",
-                           tolerance=tol)
-    steps.note(f"velocity merged from {int(merged['ve'].notna().sum())} of {len(vel)} velocity messages "
-               f"(nearest stamp within 50 ms)")
+    merged = pd.merge_asof(
+        gnss.drop(columns=[c for c in keep[1:] if c in gnss.columns]),
+        vel[keep].sort_values("stamp_ns"),
+        on="stamp_ns",
+        direction="nearest",
+        tolerance=tol,
+    )
+    steps.note(
+        f"velocity merged from {int(merged['ve'].notna().sum())} of {len(vel)} velocity messages "
+        f"(nearest stamp within 50 ms)"
+    )
     return merged
 
 
@@ -282,13 +345,17 @@ def _clean(log: RawLog, stream: RawStream, opts: ImportOptions, steps: _Steps) -
     if stream.role in (Role.LASER, Role.RADAR):
         bad = df["range"].to_numpy(float) <= 0
         if bad.any():
-            steps.warn(f"{int(bad.sum())} non-positive range(s) dropped (first: message "
-                       f"{int(df['msg_index'].iloc[np.flatnonzero(bad)[0]])})")
+            steps.warn(
+                f"{int(bad.sum())} non-positive range(s) dropped (first: message "
+                f"{int(df['msg_index'].iloc[np.flatnonzero(bad)[0]])})"
+            )
             df = df.loc[~bad]
     return df
 
 
-def normalize(log: RawLog, opts: ImportOptions, *, gnss_defaults: GnssConfig | None = None) -> Flight:
+def normalize(
+    log: RawLog, opts: ImportOptions, *, gnss_defaults: GnssConfig | None = None
+) -> Flight:
     """Turn a :class:`RawLog` into a :class:`Flight` with its provenance in ``meta``.
 
     Args:
@@ -309,7 +376,9 @@ def normalize(log: RawLog, opts: ImportOptions, *, gnss_defaults: GnssConfig | N
     warnings: list[str] = []
     for stream in log.streams:
         if stream.role in frames:
-            logger.warning("%s: second %s source %s ignored", log.path, stream.role.value, stream.source)
+            logger.warning(
+                "%s: second %s source %s ignored", log.path, stream.role.value, stream.source
+            )
             continue
         steps = _Steps(log, stream)
         df = _clean(log, stream, opts, steps)
@@ -320,14 +389,21 @@ def normalize(log: RawLog, opts: ImportOptions, *, gnss_defaults: GnssConfig | N
             df = _imu_units(df, stream, opts, steps)
         gap_info = _report_gaps(df, opts, steps) if len(df) else {"count": 0, "largest_s": 0.0}
         frames[stream.role] = df
-        prov[stream.role.value] = {"source": stream.source, "type": stream.msgtype, "messages": n_in,
-                                   "kept": len(df), "gaps": gap_info, "steps": steps.items}
+        prov[stream.role.value] = {
+            "source": stream.source,
+            "type": stream.msgtype,
+            "messages": n_in,
+            "kept": len(df),
+            "gaps": gap_info,
+            "steps": steps.items,
+        }
         warnings += [f"{stream.source}: {w}" for w in steps.warnings]
     imu = frames.get(Role.IMU)
     if imu is None or len(imu) < 2:
         found = ", ".join(f"{t.name} ({t.msgtype})" for t in log.topics) or "nothing"
-        raise LogFormatError(f"{log.path}: no usable IMU stream (found: {found}); name one with "
-                             f"--topic imu=NAME")
+        raise LogFormatError(
+            f"{log.path}: no usable IMU stream (found: {found}); name one with --topic imu=NAME"
+        )
     gnss = frames.get(Role.GNSS)
     if gnss is not None and len(gnss):
         st = _Steps(log, next(s for s in log.streams if s.role is Role.GNSS))
@@ -350,18 +426,39 @@ def normalize(log: RawLog, opts: ImportOptions, *, gnss_defaults: GnssConfig | N
         t = (df["stamp_ns"].to_numpy(np.int64) - origin_ns) / 1e9
         extra = [c for c in df.columns if c not in cols and c not in _INTERNAL and c != "t"]
         res = pd.DataFrame({"t": t})
-        for c in [*cols[1:], *[c for c in ("ve", "vn", "vu", "std_e", "std_n", "std_u", "std_ve", "std_vn",
-                                           "std_vu") if c in df.columns and c not in cols], *extra]:
+        for c in [
+            *cols[1:],
+            *[
+                c
+                for c in ("ve", "vn", "vu", "std_e", "std_n", "std_u", "std_ve", "std_vn", "std_vu")
+                if c in df.columns and c not in cols
+            ],
+            *extra,
+        ]:
             if c in df.columns and c not in res.columns:
                 res[c] = df[c].to_numpy()
         return res
 
     meta: dict[str, Any] = {
-        "source": log.path, "format": log.format,
-        "time_base": {"scale": log.time_scale, "origin_ns": origin_ns,
-                      "t": "seconds since origin_ns in that scale",
-                      "stamps": opts.stamp.value},
-        "streams": prov, "topics": [t.name for t in log.topics],
-        "partial": log.partial, "notes": list(log.notes), "warnings": warnings, **log.extra}
-    return Flight(imu=out(Role.IMU, IMU_COLUMNS), gnss=out(Role.GNSS, GNSS_COLUMNS),  # type: ignore[arg-type]
-                  laser=out(Role.LASER, TRACK_COLUMNS), radar=out(Role.RADAR, TRACK_COLUMNS), meta=meta)
+        "source": log.path,
+        "format": log.format,
+        "time_base": {
+            "scale": log.time_scale,
+            "origin_ns": origin_ns,
+            "t": "seconds since origin_ns in that scale",
+            "stamps": opts.stamp.value,
+        },
+        "streams": prov,
+        "topics": [t.name for t in log.topics],
+        "partial": log.partial,
+        "notes": list(log.notes),
+        "warnings": warnings,
+        **log.extra,
+    }
+    return Flight(
+        imu=out(Role.IMU, IMU_COLUMNS),
+        gnss=out(Role.GNSS, GNSS_COLUMNS),
+        laser=out(Role.LASER, TRACK_COLUMNS),
+        radar=out(Role.RADAR, TRACK_COLUMNS),
+        meta=meta,
+    )

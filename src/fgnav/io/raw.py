@@ -71,8 +71,10 @@ class TrackMapping:
     station: str | None = None
 
 
-POINT_MAPPING = {"geometry_msgs/PointStamped": TrackMapping("point.x", "point.y", "point.z"),
-                 "geometry_msgs/Vector3Stamped": TrackMapping("vector.x", "vector.y", "vector.z")}
+POINT_MAPPING = {
+    "geometry_msgs/PointStamped": TrackMapping("point.x", "point.y", "point.z"),
+    "geometry_msgs/Vector3Stamped": TrackMapping("vector.x", "vector.y", "vector.z"),
+}
 """Default mapping of the two generic stamped 3-vectors: x = range, y = azimuth, z = elevation."""
 
 

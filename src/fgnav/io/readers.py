@@ -13,7 +13,7 @@ import importlib
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from fgnav.errors import FlightFormatError, LogFormatError
+from fgnav.errors import LogFormatError
 from fgnav.io.flight import Flight, read_flight_csv
 from fgnav.io.raw import ImportOptions, RawLog
 from fgnav.rig import Rig
@@ -36,7 +36,7 @@ _BUILTIN: dict[str, str] = {
 
 
 def register(*suffixes: str) -> Callable[[RawReader], RawReader]:
-    """Decorator registering a reader ``(path, options) -> RawLog`` for suffixes such as ``.bag``."""
+    """Register a reader ``(path, options) -> RawLog`` for suffixes such as ``.bag``."""
 
     def deco(fn: RawReader) -> RawReader:
         for s in suffixes:
@@ -85,12 +85,16 @@ def read_raw(path: str | Path, options: ImportOptions | None = None) -> RawLog:
         pos = sorted(path.glob("*.pos"))
         if tagged or pos:
             return merge_raw([read_raw(p, opts) for p in [*tagged, *pos]])
-        raise LogFormatError(f"{path}: folder is neither a flight folder (imu.csv), a ROS 2 bag "
-                             f"(metadata.yaml) nor an RTKLIB folder (.csv + .csv.tag, .pos)")
+        raise LogFormatError(
+            f"{path}: folder is neither a flight folder (imu.csv), a ROS 2 bag "
+            f"(metadata.yaml) nor an RTKLIB folder (.csv + .csv.tag, .pos)"
+        )
     fn = _reader_for(path.suffix)
     if fn is None:
-        raise LogFormatError(f"{path}: unsupported format {path.suffix!r}; supported: flight folder, "
-                             f"ROS 2 bag folder, {', '.join(supported_suffixes())}")
+        raise LogFormatError(
+            f"{path}: unsupported format {path.suffix!r}; supported: flight folder, "
+            f"ROS 2 bag folder, {', '.join(supported_suffixes())}"
+        )
     if path.suffix.lower() == ".db3":
         path = path.parent
     return fn(path, opts)
@@ -106,21 +110,33 @@ def merge_raw(logs: Sequence[RawLog]) -> RawLog:
         return logs[0]
     scales = {lg.time_scale for lg in logs}
     if len(scales) > 1:
-        raise LogFormatError(f"{', '.join(lg.path for lg in logs)}: different time scales "
-                             f"({', '.join(f'{lg.path}: {lg.time_scale}' for lg in logs)}); cannot merge")
+        raise LogFormatError(
+            f"{', '.join(lg.path for lg in logs)}: different time scales "
+            f"({', '.join(f'{lg.path}: {lg.time_scale}' for lg in logs)}); cannot merge"
+        )
     first = logs[0]
     extra: dict[str, object] = {}
     for lg in logs:
         extra.update(lg.extra)
-    return RawLog(path=" + ".join(lg.path for lg in logs), format=" + ".join(lg.format for lg in logs),
-                  time_scale=first.time_scale, streams=[s for lg in logs for s in lg.streams],
-                  topics=[t for lg in logs for t in lg.topics],
-                  partial="; ".join(lg.partial for lg in logs if lg.partial) or None,
-                  notes=[n for lg in logs for n in lg.notes], extra=extra)
+    return RawLog(
+        path=" + ".join(lg.path for lg in logs),
+        format=" + ".join(lg.format for lg in logs),
+        time_scale=first.time_scale,
+        streams=[s for lg in logs for s in lg.streams],
+        topics=[t for lg in logs for t in lg.topics],
+        partial="; ".join(lg.partial for lg in logs if lg.partial) or None,
+        notes=[n for lg in logs for n in lg.notes],
+        extra=extra,
+    )
 
 
-def read_log(path: str | Path, options: ImportOptions | None = None, *, rig: Rig | None = None,
-             extra: Sequence[str | Path] = ()) -> Flight:
+def read_log(
+    path: str | Path,
+    options: ImportOptions | None = None,
+    *,
+    rig: Rig | None = None,
+    extra: Sequence[str | Path] = (),
+) -> Flight:
     """Read any supported source (plus ``extra`` sources on the same clock) into a :class:`Flight`.
 
     Args:

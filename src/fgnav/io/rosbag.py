@@ -16,7 +16,16 @@ from typing import Any
 import numpy as np
 
 from fgnav.errors import LogFormatError
-from fgnav.io.raw import AccelUnit, GyroUnit, ImportOptions, RawLog, RawStream, Role, TopicInfo, norm_msgtype
+from fgnav.io.raw import (
+    AccelUnit,
+    GyroUnit,
+    ImportOptions,
+    RawLog,
+    RawStream,
+    Role,
+    TopicInfo,
+    norm_msgtype,
+)
 from fgnav.io.rosmsg import imu_frame, rows_from_messages, track_mapping
 from fgnav.io.topics import Candidate, assign_roles
 
@@ -45,8 +54,17 @@ def read_rosbag(path: Path, opts: ImportOptions) -> RawLog:
     from rosbags.rosbag2 import ReaderError as Ros2Error
     from rosbags.typesys import Stores, get_typestore
 
-    errors = (AnyReaderError, Ros1Error, Ros2Error, OSError, ValueError, KeyError, IndexError,
-              AssertionError, EOFError)
+    errors = (
+        AnyReaderError,
+        Ros1Error,
+        Ros2Error,
+        OSError,
+        ValueError,
+        KeyError,
+        IndexError,
+        AssertionError,
+        EOFError,
+    )
     partial: str | None = None
     try:
         reader = AnyReader([path], default_typestore=get_typestore(Stores.ROS2_HUMBLE))
@@ -60,16 +78,22 @@ def read_rosbag(path: Path, opts: ImportOptions) -> RawLog:
             logger.warning("%s: %s; reading %s sequentially", path, err, mcaps[0].name)
             return read_mcap(mcaps[0], opts)
         hint = " (use --allow-partial to read what is left)" if mcaps else ""
-        raise LogFormatError(f"{path}: not a readable ROS bag ({type(err).__name__}: "
-                             f"{str(err).splitlines()[0] if str(err) else 'no detail'}){hint}") from err
+        raise LogFormatError(
+            f"{path}: not a readable ROS bag ({type(err).__name__}: "
+            f"{str(err).splitlines()[0] if str(err) else 'no detail'}){hint}"
+        ) from err
     try:
         fmt = "ros2-bag" if reader.is2 else "ros1-bag"
         conns = reader.connections
         cands: dict[str, Candidate] = {}
         for c in conns:
             prev = cands.get(c.topic)
-            cands[c.topic] = Candidate(c.topic, c.msgtype, (prev.count if prev else 0) + c.msgcount,
-                                       _fields(reader, c.msgtype))
+            cands[c.topic] = Candidate(
+                c.topic,
+                c.msgtype,
+                (prev.count if prev else 0) + c.msgcount,
+                _fields(reader, c.msgtype),
+            )
         roles = assign_roles(list(cands.values()), opts, path=str(path))
         raws: dict[str, list[bytes]] = {t: [] for t in roles}
         stamps: dict[str, list[int]] = {t: [] for t in cands}
@@ -86,9 +110,10 @@ def read_rosbag(path: Path, opts: ImportOptions) -> RawLog:
         except errors as err:
             msg = f"read stopped after {i} messages ({type(err).__name__}: {err})"
             if not opts.allow_partial:
-                raise LogFormatError(f"{path}: message {i}: {msg.split('(', 1)[1][:-1]}; the bag is "
-                                     f"truncated or corrupt (use --allow-partial to keep what was read)"
-                                     ) from err
+                raise LogFormatError(
+                    f"{path}: message {i}: {msg.split('(', 1)[1][:-1]}; the bag is "
+                    f"truncated or corrupt (use --allow-partial to keep what was read)"
+                ) from err
             partial = msg
             logger.warning("%s: %s", path, msg)
         streams: list[RawStream] = []
@@ -96,11 +121,22 @@ def read_rosbag(path: Path, opts: ImportOptions) -> RawLog:
             msgtype = cands[topic].msgtype
             recv = np.asarray(stamps[topic], np.int64)
             streams.append(_decode(reader, path, topic, msgtype, role, raws[topic], recv, opts))
-        topics = [TopicInfo(t, norm_msgtype(c.msgtype), np.asarray(stamps[t], np.int64), roles.get(t))
-                  for t, c in cands.items()]
-        return RawLog(path=str(path), format=fmt, time_scale="unix", streams=streams, topics=topics,
-                      partial=partial, notes=[f"read with rosbags ({fmt}); message definitions from the bag "
-                                              f"where present, else ROS 2 Humble"])
+        topics = [
+            TopicInfo(t, norm_msgtype(c.msgtype), np.asarray(stamps[t], np.int64), roles.get(t))
+            for t, c in cands.items()
+        ]
+        return RawLog(
+            path=str(path),
+            format=fmt,
+            time_scale="unix",
+            streams=streams,
+            topics=topics,
+            partial=partial,
+            notes=[
+                f"read with rosbags ({fmt}); message definitions from the bag "
+                f"where present, else ROS 2 Humble"
+            ],
+        )
     finally:
         reader.close()
 
@@ -109,10 +145,13 @@ _U32 = struct.Struct("<I")
 _OP_MSGDATA = 2
 
 
-def _ros1_indexed(reader: Any, wanted: set[str], path: Path) -> tuple[dict[str, list[bytes]],
-                                                                      dict[str, list[int]]] | None:
-    """ROS 1 bag payloads through the bag's own index: one decompression per chunk, no per-message
-    objects, and no data read at all for the topics fgnav does not use (their index stamps suffice).
+def _ros1_indexed(
+    reader: Any, wanted: set[str], path: Path
+) -> tuple[dict[str, list[bytes]], dict[str, list[int]]] | None:
+    """Read ROS 1 payloads through the bag's own index.
+
+    One decompression per chunk, no per-message objects, and no data read at all for the topics
+    fgnav does not use (their index stamps suffice).
 
     Returns None when the rosbags reader does not expose the index (then the generic path runs).
     Payloads of a topic come in file order, with the matching log stamps.
@@ -157,37 +196,55 @@ def _msgdata(buf: bytes, off: int) -> bytes:
         p, op = off + 4, -1
         while p < end:
             flen = _U32.unpack_from(buf, p)[0]
-            if buf[p + 4:p + 7] == b"op=":
+            if buf[p + 4 : p + 7] == b"op=":
                 op = buf[p + 7]
             p += 4 + flen
         dlen = _U32.unpack_from(buf, end)[0]
         if op == _OP_MSGDATA:
             if end + 4 + dlen > len(buf):
                 raise ValueError("message record runs past its chunk")
-            return buf[end + 4:end + 4 + dlen]
+            return buf[end + 4 : end + 4 + dlen]
         if op == -1 or dlen > len(buf):
             raise ValueError(f"bad record header at chunk offset {off}")
         off = end + 4 + dlen
 
 
-def _decode(reader: Any, path: Path, topic: str, msgtype: str, role: Role, raws: list[bytes],
-            recv: np.ndarray, opts: ImportOptions) -> RawStream:
+def _decode(
+    reader: Any,
+    path: Path,
+    topic: str,
+    msgtype: str,
+    role: Role,
+    raws: list[bytes],
+    recv: np.ndarray,
+    opts: ImportOptions,
+) -> RawStream:
     def deser(i: int, raw: bytes) -> Any:
         try:
             return reader.deserialize(raw, msgtype)
         except Exception as err:  # rosbags raises assorted errors on bad bytes or unknown types
-            raise LogFormatError(f"{path}: topic {topic} message {i}: cannot decode {msgtype} "
-                                 f"({type(err).__name__}: {err})") from err
+            raise LogFormatError(
+                f"{path}: topic {topic} message {i}: cannot decode {msgtype} "
+                f"({type(err).__name__}: {err})"
+            ) from err
 
     df = None
     if role is Role.IMU and raws:
         df = imu_frame(raws, recv, deser(0, raws[0]), cdr=bool(reader.is2))
     if df is None:
         msgs = [deser(i, r) for i, r in enumerate(raws)]
-        mapping = track_mapping(msgtype, topic, opts.tracks) if role in (Role.LASER, Role.RADAR) else None
+        mapping = (
+            track_mapping(msgtype, topic, opts.tracks) if role in (Role.LASER, Role.RADAR) else None
+        )
         df = rows_from_messages(role, msgtype, topic, msgs, recv, path=str(path), mapping=mapping)
         if mapping is not None and mapping.station is not None:
             df["station"] = mapping.station
     # REP-103 says SI; AUTO lets the static-segment check catch drivers that publish g or deg/s
-    return RawStream(role=role, source=topic, msgtype=norm_msgtype(msgtype), data=df, accel_unit=AccelUnit.AUTO,
-                     gyro_unit=GyroUnit.AUTO)
+    return RawStream(
+        role=role,
+        source=topic,
+        msgtype=norm_msgtype(msgtype),
+        data=df,
+        accel_unit=AccelUnit.AUTO,
+        gyro_unit=GyroUnit.AUTO,
+    )

@@ -46,7 +46,7 @@ TRACK_FIELDS = ("range", "azimuth", "elevation")
 
 
 def classify(msgtype: str, topic: str, field_names: Sequence[str] = ()) -> Role | None:
-    """The role a topic plays by its message type (and name, for laser/radar).
+    """Classify a topic by its message type (and name, for laser/radar).
 
     Args:
         msgtype: message type in any spelling (``sensor_msgs/msg/Imu``).
@@ -73,7 +73,7 @@ def get(obj: Any, path: str) -> Any:
 
 
 def stamp_ns(stamp: Any) -> int:
-    """A ROS time (``sec``/``nanosec`` or ROS 1 ``secs``/``nsecs``, or a dict) in ns."""
+    """Convert a ROS time (``sec``/``nanosec``, ROS 1 ``secs``/``nsecs``, or a dict) to ns."""
     for s_name, n_name in (("sec", "nanosec"), ("secs", "nsecs"), ("sec", "nsec")):
         try:
             return int(get(stamp, s_name)) * 1_000_000_000 + int(get(stamp, n_name))
@@ -94,20 +94,52 @@ def _row_imu(m: Any) -> list[float]:
 
 def _row_fix(t: str, m: Any) -> dict[str, Any]:
     if t == "ublox_msgs/NavPVT":
-        ns = calendar.timegm((int(m_("year", m)), int(m_("month", m)), int(m_("day", m)), int(m_("hour", m)),
-                              int(m_("min", m)), int(m_("sec", m)), 0, 0, 0)) * 1_000_000_000
-        return {"stamp_ns": ns + int(m_("nano", m)), "lat": m_("lat", m) * 1e-7, "lon": m_("lon", m) * 1e-7,
-                "h": m_("height", m) * 1e-3, "fix_ok": bool(int(m_("flags", m)) & 1) and m_("fixType", m) >= 2,
-                "std_e": m_("hAcc", m) * 1e-3, "std_n": m_("hAcc", m) * 1e-3, "std_u": m_("vAcc", m) * 1e-3,
-                "ve": m_("velE", m) * 1e-3, "vn": m_("velN", m) * 1e-3, "vu": -m_("velD", m) * 1e-3,
-                "std_ve": m_("sAcc", m) * 1e-3, "std_vn": m_("sAcc", m) * 1e-3, "std_vu": m_("sAcc", m) * 1e-3}
-    row: dict[str, Any] = {"stamp_ns": stamp_ns(get(m, "header.stamp")), "lat": float(get(m, "latitude")),
-                           "lon": float(get(m, "longitude")), "h": float(get(m, "altitude")),
-                           "fix_ok": int(get(m, "status.status")) >= 0}
+        ns = (
+            calendar.timegm(
+                (
+                    int(m_("year", m)),
+                    int(m_("month", m)),
+                    int(m_("day", m)),
+                    int(m_("hour", m)),
+                    int(m_("min", m)),
+                    int(m_("sec", m)),
+                    0,
+                    0,
+                    0,
+                )
+            )
+            * 1_000_000_000
+        )
+        return {
+            "stamp_ns": ns + int(m_("nano", m)),
+            "lat": m_("lat", m) * 1e-7,
+            "lon": m_("lon", m) * 1e-7,
+            "h": m_("height", m) * 1e-3,
+            "fix_ok": bool(int(m_("flags", m)) & 1) and m_("fixType", m) >= 2,
+            "std_e": m_("hAcc", m) * 1e-3,
+            "std_n": m_("hAcc", m) * 1e-3,
+            "std_u": m_("vAcc", m) * 1e-3,
+            "ve": m_("velE", m) * 1e-3,
+            "vn": m_("velN", m) * 1e-3,
+            "vu": -m_("velD", m) * 1e-3,
+            "std_ve": m_("sAcc", m) * 1e-3,
+            "std_vn": m_("sAcc", m) * 1e-3,
+            "std_vu": m_("sAcc", m) * 1e-3,
+        }
+    row: dict[str, Any] = {
+        "stamp_ns": stamp_ns(get(m, "header.stamp")),
+        "lat": float(get(m, "latitude")),
+        "lon": float(get(m, "longitude")),
+        "h": float(get(m, "altitude")),
+        "fix_ok": int(get(m, "status.status")) >= 0,
+    }
     cov = np.asarray(get(m, "position_covariance"), float).reshape(-1)
     known = int(get(m, "position_covariance_type")) > 0 and cov.size == 9
-    row.update(var_e=cov[0] if known else np.nan, var_n=cov[4] if known else np.nan,
-               var_u=cov[8] if known else np.nan)
+    row.update(
+        var_e=cov[0] if known else np.nan,
+        var_n=cov[4] if known else np.nan,
+        var_u=cov[8] if known else np.nan,
+    )
     if t == "gps_common/GPSFix":
         speed, track = float(get(m, "speed")), np.deg2rad(float(get(m, "track")))
         row.update(ve=speed * np.sin(track), vn=speed * np.cos(track), vu=float(get(m, "climb")))
@@ -127,8 +159,15 @@ def _row_vel(t: str, m: Any) -> dict[str, Any]:
     else:
         lin, var = get(m, "twist.linear"), (np.nan,) * 3
     ve, vn, vu = _vec(lin)
-    return {"stamp_ns": stamp_ns(get(m, "header.stamp")), "ve": ve, "vn": vn, "vu": vu,
-            "var_ve": var[0], "var_vn": var[1], "var_vu": var[2]}
+    return {
+        "stamp_ns": stamp_ns(get(m, "header.stamp")),
+        "ve": ve,
+        "vn": vn,
+        "vu": vu,
+        "var_ve": var[0],
+        "var_vn": var[1],
+        "var_vu": var[2],
+    }
 
 
 def _row_track(m: Any, mp: TrackMapping) -> dict[str, Any]:
@@ -137,19 +176,31 @@ def _row_track(m: Any, mp: TrackMapping) -> dict[str, Any]:
         ns = stamp_ns(get(m, "header.stamp"))
     except (AttributeError, KeyError):
         ns = -1
-    return {"stamp_ns": ns, "range": float(get(m, mp.range_field)),
-            "azimuth": float(get(m, mp.azimuth_field)) * k, "elevation": float(get(m, mp.elevation_field)) * k}
+    return {
+        "stamp_ns": ns,
+        "range": float(get(m, mp.range_field)),
+        "azimuth": float(get(m, mp.azimuth_field)) * k,
+        "elevation": float(get(m, mp.elevation_field)) * k,
+    }
 
 
 def track_mapping(msgtype: str, topic: str, tracks: dict[str, TrackMapping]) -> TrackMapping:
-    """The mapping for a laser/radar topic: the user's, the PointStamped default, or field names."""
+    """Pick the mapping of a laser/radar topic: the user's, the PointStamped default, or field names."""
     if topic in tracks:
         return tracks[topic]
     return POINT_MAPPING.get(norm_msgtype(msgtype), TrackMapping())
 
 
-def rows_from_messages(role: Role, msgtype: str, topic: str, msgs: Sequence[Any], recv_ns: np.ndarray, *,
-                       path: str, mapping: TrackMapping | None = None) -> pd.DataFrame:
+def rows_from_messages(
+    role: Role,
+    msgtype: str,
+    topic: str,
+    msgs: Sequence[Any],
+    recv_ns: np.ndarray,
+    *,
+    path: str,
+    mapping: TrackMapping | None = None,
+) -> pd.DataFrame:
     """Columns of one stream from decoded messages (generic path).
 
     Args:
@@ -178,8 +229,10 @@ def rows_from_messages(role: Role, msgtype: str, topic: str, msgs: Sequence[Any]
             else:
                 rows.append(_row_track(m, mapping or TrackMapping()))
     except (AttributeError, KeyError, TypeError, ValueError, IndexError) as err:
-        raise LogFormatError(f"{path}: topic {topic} message {i}: cannot read it as {role.value} from "
-                             f"{msgtype} ({type(err).__name__}: {err})") from err
+        raise LogFormatError(
+            f"{path}: topic {topic} message {i}: cannot read it as {role.value} from "
+            f"{msgtype} ({type(err).__name__}: {err})"
+        ) from err
     if role is Role.IMU:
         df = pd.DataFrame(rows, columns=["stamp_ns", "ax", "ay", "az", "wx", "wy", "wz"])
     else:
@@ -228,22 +281,41 @@ def decode_imu_fast(raws: Sequence[bytes], *, cdr: bool) -> pd.DataFrame | None:
     s_off, flen, w_off, a_off = offs
     if not (buf[:, 12:16] == buf[0, 12:16]).all():
         return None
-    sec = buf[:, s_off:s_off + 4].copy().view("<u4" if not cdr else "<i4").reshape(-1).astype(np.int64)
-    nsec = buf[:, s_off + 4:s_off + 8].copy().view("<u4").reshape(-1).astype(np.int64)
-    w = buf[:, w_off:w_off + 24].copy().view("<f8").reshape(-1, 3)
-    a = buf[:, a_off:a_off + 24].copy().view("<f8").reshape(-1, 3)
-    return pd.DataFrame({"stamp_ns": sec * 1_000_000_000 + nsec, "ax": a[:, 0], "ay": a[:, 1], "az": a[:, 2],
-                         "wx": w[:, 0], "wy": w[:, 1], "wz": w[:, 2]})
+    sec = (
+        buf[:, s_off : s_off + 4]
+        .copy()
+        .view("<u4" if not cdr else "<i4")
+        .reshape(-1)
+        .astype(np.int64)
+    )
+    nsec = buf[:, s_off + 4 : s_off + 8].copy().view("<u4").reshape(-1).astype(np.int64)
+    w = buf[:, w_off : w_off + 24].copy().view("<f8").reshape(-1, 3)
+    a = buf[:, a_off : a_off + 24].copy().view("<f8").reshape(-1, 3)
+    return pd.DataFrame(
+        {
+            "stamp_ns": sec * 1_000_000_000 + nsec,
+            "ax": a[:, 0],
+            "ay": a[:, 1],
+            "az": a[:, 2],
+            "wx": w[:, 0],
+            "wy": w[:, 1],
+            "wz": w[:, 2],
+        }
+    )
 
 
-def imu_frame(raws: Sequence[bytes], recv_ns: np.ndarray, first_msg: Any, *, cdr: bool) -> pd.DataFrame | None:
+def imu_frame(
+    raws: Sequence[bytes], recv_ns: np.ndarray, first_msg: Any, *, cdr: bool
+) -> pd.DataFrame | None:
     """Fast IMU columns, or None if the layout check against the generic decoding fails."""
     fast = decode_imu_fast(raws, cdr=cdr)
     if fast is None:
         return None
     ref = [stamp_ns(get(first_msg, "header.stamp")), *_row_imu(first_msg)]
     got = fast.iloc[0].to_numpy()
-    if int(fast["stamp_ns"].iloc[0]) != ref[0] or not np.allclose(got[1:].astype(float), ref[1:], equal_nan=True):
+    if int(fast["stamp_ns"].iloc[0]) != ref[0] or not np.allclose(
+        got[1:].astype(float), ref[1:], equal_nan=True
+    ):
         logger.debug("fast Imu layout check failed; using the generic decoder")
         return None
     fast["recv_ns"] = np.asarray(recv_ns, np.int64)

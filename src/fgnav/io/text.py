@@ -47,9 +47,15 @@ ALIASES: dict[str, tuple[str, ...]] = {
     "lat": ("lat", "latitude", "lat_deg"),
     "lon": ("lon", "longitude", "lng", "lon_deg"),
     "h": ("h", "height", "alt", "altitude", "height_m", "alt_m", "altitude_above_sealevel"),
-    "ve": ("ve", "vel_e"), "vn": ("vn", "vel_n"), "vu": ("vu", "vel_u"),
-    "std_e": ("std_e", "sde"), "std_n": ("std_n", "sdn"), "std_u": ("std_u", "sdu"),
-    "range": ("range",), "azimuth": ("azimuth",), "elevation": ("elevation",),
+    "ve": ("ve", "vel_e"),
+    "vn": ("vn", "vel_n"),
+    "vu": ("vu", "vel_u"),
+    "std_e": ("std_e", "sde"),
+    "std_n": ("std_n", "sdn"),
+    "std_u": ("std_u", "sdu"),
+    "range": ("range",),
+    "azimuth": ("azimuth",),
+    "elevation": ("elevation",),
 }
 _IMU = ("ax", "ay", "az", "wx", "wy", "wz")
 _GNSS = ("lat", "lon", "h")
@@ -64,10 +70,13 @@ def _resolve(columns: list[str], user: dict[str, str], path: Path) -> dict[str, 
     found: dict[str, str] = {}
     for canon, col in user.items():
         if canon not in ALIASES:
-            raise LogFormatError(f"{path}: column map names {canon!r}, not a canonical column "
-                                 f"({', '.join(ALIASES)})")
+            raise LogFormatError(
+                f"{path}: column map names {canon!r}, not a canonical column ({', '.join(ALIASES)})"
+            )
         if col not in columns:
-            raise LogFormatError(f"{path}: column map {canon}={col!r}: no such column (found {columns})")
+            raise LogFormatError(
+                f"{path}: column map {canon}={col!r}: no such column (found {columns})"
+            )
         found[canon] = col
     keyed = {_key(c): c for c in columns}
     for canon, names in ALIASES.items():
@@ -121,13 +130,21 @@ def read_text_log(path: Path, opts: ImportOptions) -> RawLog:
         data = _numeric(path, sep)
         return _i2nav(path, data)
     try:
-        df = pd.read_csv(path, sep=sep, comment="#", skipinitialspace=True, engine="c" if sep == "," else "python")
+        df = pd.read_csv(
+            path,
+            sep=sep,
+            comment="#",
+            skipinitialspace=True,
+            engine="c" if sep == "," else "python",
+        )
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as err:
         raise LogFormatError(f"{path}: not a readable table ({str(err).splitlines()[0]})") from err
     df.columns = [str(c).strip() for c in df.columns]
     cols = _resolve(list(df.columns), opts.columns, path)
     if "t" not in cols:
-        raise LogFormatError(f"{path}: no time column (found {list(df.columns)}); map one with --columns t=NAME")
+        raise LogFormatError(
+            f"{path}: no time column (found {list(df.columns)}); map one with --columns t=NAME"
+        )
     tcol = cols["t"]
     unit = opts.time_unit_s
     if re.search(r"\((ms|millisecond)", tcol, re.I):
@@ -135,38 +152,62 @@ def read_text_log(path: Path, opts: ImportOptions) -> RawLog:
     t = pd.to_numeric(df[tcol], errors="coerce").to_numpy(float)
     bad = np.flatnonzero(~np.isfinite(t))
     if len(bad):
-        raise LogFormatError(f"{path}: row {bad[0] + 2} column {tcol!r}: expected a number, found "
-                             f"{df[tcol].iloc[bad[0]]!r}")
+        raise LogFormatError(
+            f"{path}: row {bad[0] + 2} column {tcol!r}: expected a number, found "
+            f"{df[tcol].iloc[bad[0]]!r}"
+        )
     stamp = np.round(t * unit * 1e9).astype(np.int64)
     streams: list[RawStream] = []
     for role, need in ((Role.IMU, _IMU), (Role.GNSS, _GNSS), (Role.LASER, _TRACK)):
         if not all(c in cols for c in need):
             continue
         out = pd.DataFrame({"stamp_ns": stamp, "msg_index": np.arange(len(df))})
-        extra = [c for c in ALIASES if c in cols and c != "t" and (c in need or role is Role.GNSS and c in (
-            "ve", "vn", "vu", "std_e", "std_n", "std_u"))]
+        extra = [
+            c
+            for c in ALIASES
+            if c in cols
+            and c != "t"
+            and (
+                c in need
+                or role is Role.GNSS
+                and c in ("ve", "vn", "vu", "std_e", "std_n", "std_u")
+            )
+        ]
         for c in extra:
             v = pd.to_numeric(df[cols[c]], errors="coerce")
             nonnum = np.flatnonzero(v.isna().to_numpy() & df[cols[c]].notna().to_numpy())
             if len(nonnum):
-                raise LogFormatError(f"{path}: row {nonnum[0] + 2} column {cols[c]!r}: expected a number, "
-                                     f"found {df[cols[c]].iloc[nonnum[0]]!r}")
+                raise LogFormatError(
+                    f"{path}: row {nonnum[0] + 2} column {cols[c]!r}: expected a number, "
+                    f"found {df[cols[c]].iloc[nonnum[0]]!r}"
+                )
             out[c] = v.to_numpy(float)
-        notes = [f"columns: {', '.join(f'{c}={cols[c]}' for c in ['t', *extra])}; time unit {unit:g} s"]
+        notes = [
+            f"columns: {', '.join(f'{c}={cols[c]}' for c in ['t', *extra])}; time unit {unit:g} s"
+        ]
         if role is Role.GNSS and "h" in cols and "sea" in cols["h"].lower():
             notes.append(f"h from {cols['h']!r}: height above mean sea level, not ellipsoidal")
         streams.append(RawStream(role, path.name, "csv", out, AccelUnit.AUTO, GyroUnit.AUTO, notes))
     if not streams:
-        raise LogFormatError(f"{path}: no IMU (ax..wz), GNSS (lat, lon, h) or range/azimuth/elevation columns "
-                             f"among {list(df.columns)}; map them with --columns ax=COL,...")
-    return RawLog(path=str(path), format="csv", time_scale="file", streams=streams,
-                  topics=[TopicInfo(path.name, "csv", stamp, streams[0].role)])
+        raise LogFormatError(
+            f"{path}: no IMU (ax..wz), GNSS (lat, lon, h) or range/azimuth/elevation columns "
+            f"among {list(df.columns)}; map them with --columns ax=COL,..."
+        )
+    return RawLog(
+        path=str(path),
+        format="csv",
+        time_scale="file",
+        streams=streams,
+        topics=[TopicInfo(path.name, "csv", stamp, streams[0].role)],
+    )
 
 
 def _numeric(path: Path, sep: str) -> np.ndarray:
     try:
-        df = pd.read_csv(path, sep=sep, header=None, comment="#", engine="c" if sep == "," else "python")
-        data = df.apply(pd.to_numeric, errors="coerce").to_numpy(float)
+        df = pd.read_csv(
+            path, sep=sep, header=None, comment="#", engine="c" if sep == "," else "python"
+        )
+        data: np.ndarray = df.apply(pd.to_numeric, errors="coerce").to_numpy(float)
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as err:
         raise LogFormatError(f"{path}: not a numeric table ({str(err).splitlines()[0]})") from err
     return data
@@ -175,14 +216,18 @@ def _numeric(path: Path, sep: str) -> np.ndarray:
 def _i2nav(path: Path, data: np.ndarray) -> RawLog:
     n = data.shape[1]
     if path.suffix.lower() == ".nav" or n == 11:
-        raise LogFormatError(f"{path}: an i2Nav reference trajectory (week sow lat lon h vn ve vd roll pitch "
-                             f"yaw), not a flight; read it with fgnav.io.read_i2nav_truth")
+        raise LogFormatError(
+            f"{path}: an i2Nav reference trajectory (week sow lat lon h vn ve vd roll pitch "
+            f"yaw), not a flight; read it with fgnav.io.read_i2nav_truth"
+        )
     if n == 7 and np.nanmax(np.abs(data[:, 1:4])) < 1.0:
         return _i2nav_imu(path, data)
     if n in (7, 13):
         return _i2nav_gnss(path, data)
-    raise LogFormatError(f"{path}: {n} numeric columns without a header: not an i2Nav IMU (7), GNSS (7/13) or "
-                         f".nav (11) file; add a header or use --columns")
+    raise LogFormatError(
+        f"{path}: {n} numeric columns without a header: not an i2Nav IMU (7), GNSS (7/13) or "
+        f".nav (11) file; add a header or use --columns"
+    )
 
 
 def _i2nav_imu(path: Path, data: np.ndarray) -> RawLog:
@@ -192,32 +237,70 @@ def _i2nav_imu(path: Path, data: np.ndarray) -> RawLog:
         gyro = (data[1:, 1:4] / dt[:, None]) @ FLU_R_FRD.T
         acc = (data[1:, 4:7] / dt[:, None]) @ FLU_R_FRD.T
     stamp = np.round(sow[1:] * 1e9).astype(np.int64)
-    df = pd.DataFrame({"stamp_ns": stamp, "ax": acc[:, 0], "ay": acc[:, 1], "az": acc[:, 2], "wx": gyro[:, 0],
-                       "wy": gyro[:, 1], "wz": gyro[:, 2], "msg_index": np.arange(1, len(sow))})
+    df = pd.DataFrame(
+        {
+            "stamp_ns": stamp,
+            "ax": acc[:, 0],
+            "ay": acc[:, 1],
+            "az": acc[:, 2],
+            "wx": gyro[:, 0],
+            "wy": gyro[:, 1],
+            "wz": gyro[:, 2],
+            "msg_index": np.arange(1, len(sow)),
+        }
+    )
     bad = np.flatnonzero(dt <= 0)
     if len(bad):
-        df.loc[bad, ["ax", "ay", "az", "wx", "wy", "wz"]] = np.nan  # dropped, with a warning, by normalize
-    notes = ["i2Nav IMU increments divided by the interval to their stamp (first sample dropped)",
-             "body FRD -> FLU"]
-    st = RawStream(Role.IMU, path.name, "i2nav/imu-increments", df, AccelUnit.MPS2, GyroUnit.RADPS, notes)
-    return RawLog(path=str(path), format="i2nav-imu", time_scale="gpst-sow", streams=[st],
-                  topics=[TopicInfo(path.name, "i2nav/imu-increments", np.round(sow * 1e9).astype(np.int64),
-                                    Role.IMU)])
+        df.loc[bad, ["ax", "ay", "az", "wx", "wy", "wz"]] = (
+            np.nan
+        )  # dropped, with a warning, by normalize
+    notes = [
+        "i2Nav IMU increments divided by the interval to their stamp (first sample dropped)",
+        "body FRD -> FLU",
+    ]
+    st = RawStream(
+        Role.IMU, path.name, "i2nav/imu-increments", df, AccelUnit.MPS2, GyroUnit.RADPS, notes
+    )
+    return RawLog(
+        path=str(path),
+        format="i2nav-imu",
+        time_scale="gpst-sow",
+        streams=[st],
+        topics=[
+            TopicInfo(
+                path.name, "i2nav/imu-increments", np.round(sow * 1e9).astype(np.int64), Role.IMU
+            )
+        ],
+    )
 
 
 def _i2nav_gnss(path: Path, data: np.ndarray) -> RawLog:
     stamp = np.round(data[:, 0] * 1e9).astype(np.int64)
-    df = pd.DataFrame({"stamp_ns": stamp, "lat": data[:, 1], "lon": data[:, 2], "h": data[:, 3],
-                       "std_n": data[:, 4], "std_e": data[:, 5], "std_u": data[:, 6],
-                       "msg_index": np.arange(len(data))})
+    df = pd.DataFrame(
+        {
+            "stamp_ns": stamp,
+            "lat": data[:, 1],
+            "lon": data[:, 2],
+            "h": data[:, 3],
+            "std_n": data[:, 4],
+            "std_e": data[:, 5],
+            "std_u": data[:, 6],
+            "msg_index": np.arange(len(data)),
+        }
+    )
     notes = ["i2Nav GNSS: sow lat lon h std_n std_e std_d"]
     if data.shape[1] == 13:
         df["vn"], df["ve"], df["vu"] = data[:, 7], data[:, 8], -data[:, 9]
         df["std_vn"], df["std_ve"], df["std_vu"] = data[:, 10], data[:, 11], data[:, 12]
         notes.append("velocity vn ve vd -> ENU")
     st = RawStream(Role.GNSS, path.name, "i2nav/gnss", df, notes=notes)
-    return RawLog(path=str(path), format="i2nav-gnss", time_scale="gpst-sow", streams=[st],
-                  topics=[TopicInfo(path.name, "i2nav/gnss", stamp, Role.GNSS)])
+    return RawLog(
+        path=str(path),
+        format="i2nav-gnss",
+        time_scale="gpst-sow",
+        streams=[st],
+        topics=[TopicInfo(path.name, "i2nav/gnss", stamp, Role.GNSS)],
+    )
 
 
 def read_i2nav_truth(path: str | Path) -> pd.DataFrame:
@@ -238,11 +321,25 @@ def read_i2nav_truth(path: str | Path) -> pd.DataFrame:
     path = Path(path)
     data = _numeric(path, "," if "," in _first_line(path) else r"\s+")
     if data.shape[1] != 11 or not np.isfinite(data).all():
-        raise LogFormatError(f"{path}: expected 11 numeric columns (week sow lat lon h vn ve vd roll pitch yaw), "
-                             f"found {data.shape[1]}{' with non-numeric values' if data.shape[1] == 11 else ''}")
+        raise LogFormatError(
+            f"{path}: expected 11 numeric columns (week sow lat lon h vn ve vd roll pitch yaw), "
+            f"found {data.shape[1]}{' with non-numeric values' if data.shape[1] == 11 else ''}"
+        )
     ned_R_frd = rpy2matrices(np.deg2rad(data[:, 8:11]))
     enu_R_flu = ENU_R_NED @ ned_R_frd @ FLU_R_FRD
     rpy = np.rad2deg(matrix2rpy(enu_R_flu))
-    return pd.DataFrame({"t": data[:, 1], "week": data[:, 0].astype(int), "lat": data[:, 2], "lon": data[:, 3],
-                         "h": data[:, 4], "ve": data[:, 6], "vn": data[:, 5], "vu": -data[:, 7],
-                         "roll": rpy[:, 0], "pitch": rpy[:, 1], "yaw": rpy[:, 2]})
+    return pd.DataFrame(
+        {
+            "t": data[:, 1],
+            "week": data[:, 0].astype(int),
+            "lat": data[:, 2],
+            "lon": data[:, 3],
+            "h": data[:, 4],
+            "ve": data[:, 6],
+            "vn": data[:, 5],
+            "vu": -data[:, 7],
+            "roll": rpy[:, 0],
+            "pitch": rpy[:, 1],
+            "yaw": rpy[:, 2],
+        }
+    )

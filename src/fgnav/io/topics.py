@@ -40,8 +40,10 @@ def assign_roles(cands: Sequence[Candidate], opts: ImportOptions, *, path: str) 
     out: dict[str, Role] = {}
     for role, topic in opts.topics.items():
         if topic not in names:
-            raise LogFormatError(f"{path}: topic {topic!r} given for {role.value} is not in the log "
-                                 f"(topics: {', '.join(sorted(names)) or 'none'})")
+            raise LogFormatError(
+                f"{path}: topic {topic!r} given for {role.value} is not in the log "
+                f"(topics: {', '.join(sorted(names)) or 'none'})"
+            )
         out[topic] = role
     for topic in opts.tracks:
         if topic in names and topic not in out:
@@ -51,13 +53,19 @@ def assign_roles(cands: Sequence[Candidate], opts: ImportOptions, *, path: str) 
     for c in cands:
         if c.topic in out:
             continue
-        role = classify(c.msgtype, c.topic, c.fields)
-        if role is not None and role not in taken and c.count > 0:
-            by_role.setdefault(role, []).append(c)
+        cls = classify(c.msgtype, c.topic, c.fields)
+        if cls is not None and cls not in taken and c.count > 0:
+            by_role.setdefault(cls, []).append(c)
     for role, cs in by_role.items():
         best = max(cs, key=_score)
         if len(cs) > 1:
-            logger.info("%s: %d %s topics; using %s (override with --topic %s=NAME)", path, len(cs),
-                        role.value, best.topic, role.value)
+            logger.info(
+                "%s: %d %s topics; using %s (override with --topic %s=NAME)",
+                path,
+                len(cs),
+                role.value,
+                best.topic,
+                role.value,
+            )
         out[best.topic] = role
     return out

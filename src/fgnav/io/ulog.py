@@ -56,8 +56,17 @@ def _imu(ds: Any) -> tuple[pd.DataFrame, list[str]]:
             stamp = np.asarray(d["timestamp_sample"], np.int64) * 1000
         notes = ["vehicle_imu: increments divided by delta_*_dt into rates; body FRD -> FLU"]
     gyro, acc = gyro @ FLU_R_FRD.T, acc @ FLU_R_FRD.T
-    df = pd.DataFrame({"stamp_ns": stamp, "ax": acc[:, 0], "ay": acc[:, 1], "az": acc[:, 2],
-                       "wx": gyro[:, 0], "wy": gyro[:, 1], "wz": gyro[:, 2]})
+    df = pd.DataFrame(
+        {
+            "stamp_ns": stamp,
+            "ax": acc[:, 0],
+            "ay": acc[:, 1],
+            "az": acc[:, 2],
+            "wx": gyro[:, 0],
+            "wy": gyro[:, 1],
+            "wz": gyro[:, 2],
+        }
+    )
     return df, notes
 
 
@@ -71,10 +80,18 @@ def _gnss(ds: Any) -> pd.DataFrame:
         h = np.asarray(d["alt_ellipsoid"] if "alt_ellipsoid" in d else d["alt"], float) * 1e-3
     vel_ok = np.asarray(d.get("vel_ned_valid", np.ones(len(lat))), bool)
     nan = np.full(len(lat), np.nan)
-    df = pd.DataFrame({"stamp_ns": np.asarray(d["timestamp"], np.int64) * 1000, "lat": lat, "lon": lon, "h": h,
-                       "fix_ok": np.asarray(d["fix_type"], int) >= 3,
-                       "std_e": np.asarray(d["eph"], float), "std_n": np.asarray(d["eph"], float),
-                       "std_u": np.asarray(d["epv"], float)})
+    df = pd.DataFrame(
+        {
+            "stamp_ns": np.asarray(d["timestamp"], np.int64) * 1000,
+            "lat": lat,
+            "lon": lon,
+            "h": h,
+            "fix_ok": np.asarray(d["fix_type"], int) >= 3,
+            "std_e": np.asarray(d["eph"], float),
+            "std_n": np.asarray(d["eph"], float),
+            "std_u": np.asarray(d["epv"], float),
+        }
+    )
     if "vel_n_m_s" in d:
         df["ve"] = np.where(vel_ok, np.asarray(d["vel_e_m_s"], float), nan)
         df["vn"] = np.where(vel_ok, np.asarray(d["vel_n_m_s"], float), nan)
@@ -102,12 +119,16 @@ def read_ulog(path: Path, opts: ImportOptions) -> RawLog:
     try:
         ulog = ULog(str(path))
     except Exception as err:  # pyulog raises bare Exceptions, struct.error, IndexError ...
-        raise LogFormatError(f"{path}: not a readable ULog file ({type(err).__name__}: {err})") from err
+        raise LogFormatError(
+            f"{path}: not a readable ULog file ({type(err).__name__}: {err})"
+        ) from err
     partial = None
     if getattr(ulog, "file_corruption", False):
         if not opts.allow_partial:
-            raise LogFormatError(f"{path}: the ULog file is corrupt or truncated (pyulog reported "
-                                 f"file corruption); use --allow-partial to keep what was read")
+            raise LogFormatError(
+                f"{path}: the ULog file is corrupt or truncated (pyulog reported "
+                f"file corruption); use --allow-partial to keep what was read"
+            )
         partial = "pyulog reported file corruption; the readable part was used"
     by_name = {_name(ds): ds for ds in ulog.data_list}
     chosen: dict[Role, Any] = {}
@@ -115,8 +136,10 @@ def read_ulog(path: Path, opts: ImportOptions) -> RawLog:
         want = opts.topics.get(role)
         if want is not None:
             if want not in by_name:
-                raise LogFormatError(f"{path}: message {want!r} given for {role.value} is not in the log "
-                                     f"(messages: {', '.join(sorted(by_name))})")
+                raise LogFormatError(
+                    f"{path}: message {want!r} given for {role.value} is not in the log "
+                    f"(messages: {', '.join(sorted(by_name))})"
+                )
             chosen[role] = by_name[want]
             continue
         for n in names:
@@ -129,14 +152,25 @@ def read_ulog(path: Path, opts: ImportOptions) -> RawLog:
         for role, ds in chosen.items():
             if role is Role.IMU:
                 df, notes = _imu(ds)
-                streams.append(RawStream(role, _name(ds), f"px4/{ds.name}", df, AccelUnit.MPS2, GyroUnit.RADPS,
-                                         notes))
+                streams.append(
+                    RawStream(
+                        role, _name(ds), f"px4/{ds.name}", df, AccelUnit.MPS2, GyroUnit.RADPS, notes
+                    )
+                )
             else:
-                streams.append(RawStream(role, _name(ds), f"px4/{ds.name}", _gnss(ds),
-                                         notes=["fix_type < 3 dropped; NED velocity -> ENU; eph/epv as sigmas"]))
+                streams.append(
+                    RawStream(
+                        role,
+                        _name(ds),
+                        f"px4/{ds.name}",
+                        _gnss(ds),
+                        notes=["fix_type < 3 dropped; NED velocity -> ENU; eph/epv as sigmas"],
+                    )
+                )
     except KeyError as err:
-        raise LogFormatError(f"{path}: message {_name(ds)}: field {err} missing (expected the PX4 "
-                             f"{ds.name} layout)") from err
+        raise LogFormatError(
+            f"{path}: message {_name(ds)}: field {err} missing (expected the PX4 {ds.name} layout)"
+        ) from err
     extra: dict[str, Any] = {}
     gps = chosen.get(Role.GNSS)
     if gps is not None and "time_utc_usec" in gps.data:
@@ -146,7 +180,19 @@ def read_ulog(path: Path, opts: ImportOptions) -> RawLog:
             off = np.median(utc[ok] - np.asarray(gps.data["timestamp"], np.int64)[ok]) * 1e-6
             extra["utc_minus_boot_s"] = float(off)
     roles = {_name(ds): r for r, ds in chosen.items()}
-    topics = [TopicInfo(n, f"px4/{ds.name}", np.asarray(ds.data["timestamp"], np.int64) * 1000, roles.get(n))
-              for n, ds in by_name.items()]
-    return RawLog(path=str(path), format="px4-ulog", time_scale="px4-boot", streams=streams, topics=topics,
-                  partial=partial, notes=["read with pyulog; stamps are microseconds since boot"], extra=extra)
+    topics = [
+        TopicInfo(
+            n, f"px4/{ds.name}", np.asarray(ds.data["timestamp"], np.int64) * 1000, roles.get(n)
+        )
+        for n, ds in by_name.items()
+    ]
+    return RawLog(
+        path=str(path),
+        format="px4-ulog",
+        time_scale="px4-boot",
+        streams=streams,
+        topics=topics,
+        partial=partial,
+        notes=["read with pyulog; stamps are microseconds since boot"],
+        extra=extra,
+    )
