@@ -243,3 +243,20 @@ def test_truncated_ros2_mcap_bag_partial(tmp_path: Path, data: Path) -> None:
     for p in (dst, m):
         f = read_log(p, ImportOptions(allow_partial=True))
         assert 1000 < len(f.imu) < 11865 and "read stopped after" in f.meta["partial"]
+
+
+def test_corrupt_chunk_in_ros1_bag(tmp_path: Path, data: Path) -> None:
+    src = data / "robot_localization" / "test1.bag"
+    raw = bytearray(src.read_bytes())
+    at = len(raw) // 3
+    raw[at : at + 200] = b"\x55" * 200  # inside a bz2 chunk; the index at the end is intact
+    bad = tmp_path / "bad.bag"
+    bad.write_bytes(bytes(raw))
+    with pytest.raises(
+        LogFormatError,
+        match=r"bad\.bag: chunk \d+ at byte \d+ \(topic /\S+ from message \d+\) is "
+        r"unreadable .*--allow-partial",
+    ):
+        read_log(bad)
+    f = read_log(bad, ImportOptions(allow_partial=True))
+    assert 5000 < len(f.imu) < 11865 and "messages skipped" in f.meta["partial"]

@@ -99,9 +99,17 @@ def read_rosbag(path: Path, opts: ImportOptions) -> RawLog:
         stamps: dict[str, list[int]] = {t: [] for t in cands}
         i = 0
         try:
-            fast = None if reader.is2 else _ros1_indexed(reader, set(roles), path)
+            skipped: list[str] = []
+            fast = (
+                None
+                if reader.is2
+                else _ros1_indexed(
+                    reader, set(roles), path, skipped if opts.allow_partial else None
+                )
+            )
             if fast is not None:
                 raws, stamps = fast
+                partial = "; ".join(skipped) or None
             else:
                 for i, (con, ts, raw) in enumerate(reader.messages()):
                     stamps[con.topic].append(ts)
@@ -146,7 +154,7 @@ _OP_MSGDATA = 2
 
 
 def _ros1_indexed(
-    reader: Any, wanted: set[str], path: Path
+    reader: Any, wanted: set[str], path: Path, skipped: list[str] | None = None
 ) -> tuple[dict[str, list[bytes]], dict[str, list[int]]] | None:
     """Read ROS 1 payloads through the bag's own index.
 
@@ -154,7 +162,8 @@ def _ros1_indexed(
     fgnav does not use (their index stamps suffice).
 
     Returns None when the rosbags reader does not expose the index (then the generic path runs).
-    Payloads of a topic come in file order, with the matching log stamps.
+    Payloads of a topic come in file order, with the matching log stamps. With ``skipped`` given,
+    an unreadable chunk is left out and described there; without, it raises LogFormatError.
     """
     readers = getattr(reader, "readers", [])
     if len(readers) != 1 or not hasattr(readers[0], "indexes") or not hasattr(readers[0], "chunks"):
@@ -175,16 +184,34 @@ def _ros1_indexed(
             by_chunk.setdefault(e.chunk_pos, []).append((e.offset, topic, e.time))
     for topic in wanted:
         stamps[topic] = []
+    done = {t: 0 for t in wanted}
     for n_chunk, pos in enumerate(sorted(by_chunk)):
-        chunk = r1.chunks[pos]
-        r1.bio.seek(chunk.datapos)
-        data = r1.bio.read(chunk.datasize)
-        if len(data) != chunk.datasize:
-            raise EOFError(f"chunk {n_chunk} is cut short")
-        buf = chunk.decompressor(data)
-        for off, topic, ns in sorted(by_chunk[pos]):
-            raws[topic].append(_msgdata(buf, off))
+        recs = sorted(by_chunk[pos])
+        try:
+            chunk = r1.chunks[pos]
+            r1.bio.seek(chunk.datapos)
+            data = r1.bio.read(chunk.datasize)
+            if len(data) != chunk.datasize:
+                raise EOFError("cut short")
+            buf = chunk.decompressor(data)
+            got = [_msgdata(buf, off) for off, _, _ in recs]
+        except (OSError, ValueError, EOFError, struct.error, IndexError, RuntimeError) as err:
+            topic = recs[0][1]
+            what = (
+                f"chunk {n_chunk} at byte {pos} (topic {topic} from message {done[topic]}) is "
+                f"unreadable ({type(err).__name__}: {err})"
+            )
+            if skipped is None:
+                raise LogFormatError(
+                    f"{path}: {what}; the bag is corrupt (use --allow-partial to skip the chunk)"
+                ) from err
+            skipped.append(f"{what}: {len(recs)} messages skipped")
+            logger.warning("%s: %s", path, skipped[-1])
+            continue
+        for (_, topic, ns), payload in zip(recs, got, strict=True):
+            raws[topic].append(payload)
             stamps[topic].append(ns)
+            done[topic] += 1
     return raws, stamps
 
 
