@@ -401,9 +401,13 @@ def normalize(
     imu = frames.get(Role.IMU)
     if imu is None or len(imu) < 2:
         found = ", ".join(f"{t.name} ({t.msgtype})" for t in log.topics) or "nothing"
-        raise LogFormatError(
-            f"{log.path}: no usable IMU stream (found: {found}); name one with --topic imu=NAME"
+        text = log.format.startswith(("csv", "i2nav", "rtklib-pos"))
+        hint = (
+            "map IMU columns with --columns t=..,ax=..,wx=.."
+            if text
+            else "name one with --topic imu=NAME"
         )
+        raise LogFormatError(f"{log.path}: no usable IMU stream (found: {found}); {hint}")
     gnss = frames.get(Role.GNSS)
     if gnss is not None and len(gnss):
         st = _Steps(log, next(s for s in log.streams if s.role is Role.GNSS))
