@@ -124,3 +124,14 @@ def test_inspect_ulog_and_dataflash() -> None:
     r = _run("inspect", str(DATA / "uob_mav_log_data_science" / "2023-07-06_10-12-18.bin"))
     assert r.exit_code == 0 and "IMU[2]" in r.output and "2450" in r.output
     assert "imu=IMU[0], gnss=GPS[0]" in r.output
+
+
+def test_cli_choices_match_the_enums() -> None:
+    """The CLI keeps literal choice lists (so --help stays fast without pandas); they must not drift."""
+    from fgnav.cli.importing import import_cmd
+    from fgnav.io.raw import AccelUnit, GyroUnit, StampSource
+
+    choices = {p.name: list(p.type.choices) for p in import_cmd.params if hasattr(p.type, "choices")}
+    assert choices["stamp"] == [e.value for e in StampSource]
+    assert choices["accel_unit"] == [e.value for e in AccelUnit]
+    assert choices["gyro_unit"] == [e.value for e in GyroUnit]
