@@ -236,7 +236,7 @@ def test_truncated_ros2_mcap_bag_partial(tmp_path: Path, data: Path) -> None:
     shutil.copytree(src, dst)
     m = dst / "test1_ros2_mcap.mcap"
     m.write_bytes(m.read_bytes()[: m.stat().st_size * 2 // 3])
-    with pytest.raises(LogFormatError, match=r"bag: not a readable ROS bag .*--allow-partial"):
+    with pytest.raises(LogFormatError, match=r"test1_ros2_mcap\.mcap: message \d+: .*truncated.*--allow-partial"):
         read_log(dst)
     with pytest.raises(LogFormatError, match=r"\.mcap: message \d+: the file is truncated"):
         read_log(m)

@@ -54,6 +54,16 @@ def read_rosbag(path: Path, opts: ImportOptions) -> RawLog:
     from rosbags.rosbag2 import ReaderError as Ros2Error
     from rosbags.typesys import Stores, get_typestore
 
+    single = _single_mcap(path)
+    if single is not None:
+        # one-file MCAP storage: the MCAP reader walks its chunk index (much faster than
+        # rosbags' per-message path) and decodes with the schemas embedded in the file
+        from fgnav.io.mcap_reader import read_mcap
+
+        log = read_mcap(single, opts)
+        log.path, log.format = str(path), "ros2-bag"
+        log.notes.append(f"ROS 2 bag with mcap storage: {single.name} read with the mcap library")
+        return log
     errors = (
         AnyReaderError,
         Ros1Error,
@@ -147,6 +157,30 @@ def read_rosbag(path: Path, opts: ImportOptions) -> RawLog:
         )
     finally:
         reader.close()
+
+
+def _single_mcap(path: Path) -> Path | None:
+    """The storage file of a ROS 2 bag folder with exactly one ``.mcap`` file, else None."""
+    import yaml
+
+    meta = path / "metadata.yaml"
+    if not path.is_dir() or not meta.is_file():
+        return None
+    try:
+        info = yaml.safe_load(meta.read_text(encoding="utf-8"))["rosbag2_bagfile_information"]
+        files = list(info.get("relative_file_paths") or [])
+        storage = info.get("storage_identifier")
+        compression = info.get("compression_mode") or ""
+    except (yaml.YAMLError, KeyError, TypeError, AttributeError, UnicodeDecodeError):
+        return None  # let rosbags report what is wrong with the metadata
+    if (
+        storage != "mcap"
+        or len(files) != 1
+        or compression.upper() == "FILE"
+        or not (path / files[0]).is_file()
+    ):
+        return None
+    return path / files[0]
 
 
 _U32 = struct.Struct("<I")
