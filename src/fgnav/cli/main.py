@@ -25,6 +25,8 @@ _COMMANDS: list[tuple[str, str]] = [
     ("fgnav.cli.solve", "solve"),
     ("fgnav.cli.stats", "stats"),
     ("fgnav.cli.rig", "rig"),
+    ("fgnav.cli.importing", "inspect_cmd"),
+    ("fgnav.cli.importing", "import_cmd"),
 ]
 
 
