@@ -1,0 +1,201 @@
+# SPDX-License-Identifier: BSD-3-Clause
+# Copyright the fgnav developers
+"""Generators of the calibration data sets, written with their truth.
+
+Every generator returns the data in memory and its truth; the ``write_*`` functions store them
+as files the ``fgnav calib`` commands read, with a ``truth.yaml`` beside them:
+
+- six-face: an IMU flight folder (``imu.csv``) with six statics joined by rotations about the
+  IMU axes, intrinsics of the paper's Tables 1-2 and the white noise of Table 3;
+- allan: a long static IMU flight folder with white noise, bias instability (flicker) and rate
+  random walk of known spectral levels;
+- laser-reference: ``reference.csv`` of raw pixel/encoder readings and reference range and
+  angles, with 5 % outliers;
+- radar-reference: ``radar.csv`` (raw range/azimuth/elevation) and ``reference.csv`` (the
+  reference trajectory in the trajectory CSV format), with false alarms.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import yaml
+
+from fgnav._typing import FloatArray, Mat3, Vec3
+from fgnav.frames import earth_rate_enu, normal_gravity, rot_x, rot_y, rot_z
+from fgnav.io.atomic import atomic_write_text
+from fgnav.io.flight import Flight, write_flight_csv
+from fgnav.rig import AxisIntrinsics
+
+logger = logging.getLogger(__name__)
+
+DEG = math.pi / 180.0
+
+PAPER_ACCEL = AxisIntrinsics(misalignment=(0.02, 0.01, 0.01), scale=(0.99, 1.01, 0.98),
+                             bias=(0.51, 0.65, 0.82))
+"""Table 1 of the reference paper (bias in m/s^2)."""
+PAPER_GYRO = AxisIntrinsics(misalignment=(0.02, 0.01, 0.02), scale=(0.99, 1.00, 0.98),
+                            bias=(-1.51 * DEG, 1.52 * DEG, 1.01 * DEG))
+"""Table 2 of the reference paper (bias -1.51, 1.52, 1.01 deg/s, here in rad/s)."""
+TABLE3_GYRO_ARW = 0.05 * DEG / 60.0
+"""Table 3 gyro angle random walk 0.05 deg/sqrt(h), as a noise density [rad/s/sqrt(Hz)]."""
+TABLE3_ACCEL_VRW = 5.0 / 60.0
+"""Table 3 accelerometer random noise 5 m/s/sqrt(h), as a noise density [m/s^2/sqrt(Hz)]."""
+TABLE3_GYRO_BIAS = 5.0 * DEG / 3600.0
+"""Table 3 gyro constant bias 5 deg/h [rad/s] (used as the Allan set's bias instability)."""
+TABLE3_ACCEL_BIAS = 50e-6 * 9.80665
+"""Table 3 accelerometer constant bias 50 micro-g [m/s^2] (the Allan set's bias instability)."""
+
+SIX_FACE_SEQUENCE: tuple[tuple[str, float], ...] = (
+    ("x", 90.0), ("x", 180.0), ("z", -90.0), ("y", 180.0), ("y", 90.0))
+"""Rotations about IMU axes [deg] that visit +Z, +Y, -Y, +X, -X, -Z up in turn."""
+
+_AXES = {"x": rot_x, "y": rot_y, "z": rot_z}
+
+
+def _write_truth(path: Path, truth: dict[str, Any]) -> None:
+    atomic_write_text(path, "# truth of a generated fgnav calibration data set\n"
+                      + yaml.safe_dump(_plain(truth), sort_keys=False))
+
+
+def _plain(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {str(k): _plain(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple | np.ndarray):
+        return [_plain(v) for v in obj]
+    if isinstance(obj, np.generic):
+        return obj.item()
+    return obj
+
+
+# --------------------------------------------------------------------------- six-face
+
+
+@dataclass(frozen=True)
+class SixFaceTruth:
+    """Truth of a six-face data set (SI units; biases in m/s^2 and rad/s)."""
+
+    accel: AxisIntrinsics
+    gyro: AxisIntrinsics
+    latitude_deg: float
+    height_m: float
+    gravity: float
+    accelerometer_noise_density: float
+    gyroscope_noise_density: float
+    faces: tuple[str, ...]
+    heading0: float
+
+
+def _face_label(up_imu: Vec3) -> str:
+    k = int(np.argmax(np.abs(up_imu)))
+    return f"{'+' if up_imu[k] > 0 else '-'}{'XYZ'[k]}"
+
+
+def simulate_six_face(*, rng: np.random.Generator, hold_s: float = 300.0, rotation_s: float = 4.0,
+                      rate_hz: float = 100.0, accel: AxisIntrinsics = PAPER_ACCEL,
+                      gyro: AxisIntrinsics = PAPER_GYRO,
+                      accel_noise_density: float = TABLE3_ACCEL_VRW,
+                      gyro_noise_density: float = TABLE3_GYRO_ARW, latitude_deg: float = 43.8,
+                      height_m: float = 220.0, heading0_deg: float = 30.0,
+                      sequence: tuple[tuple[str | tuple[float, float, float], float], ...] = SIX_FACE_SEQUENCE,
+                      ) -> tuple[Flight, SixFaceTruth]:
+    """Simulate a static-and-rotate record on a level table fixed to the rotating Earth.
+
+    The IMU starts with +Z up and heading ``heading0_deg``, holds still ``hold_s``, then turns
+    about one of its own axes by each angle of ``sequence`` (smooth rate profile lasting
+    ``rotation_s``) and holds still again. True specific force is ``C^T g e_up``, true angular
+    rate ``w_nb + C^T w_ie`` (Earth rate at ``latitude_deg``); raw = distort(true) + white noise.
+
+    Args:
+        rng: random generator (noise).
+        hold_s: duration of each static [s].
+        rotation_s: duration of each rotation [s].
+        rate_hz: sample rate [Hz].
+        accel: accelerometer intrinsics (bias [m/s^2]).
+        gyro: gyroscope intrinsics (bias [rad/s]).
+        accel_noise_density: white noise [m/s^2/sqrt(Hz)] (0: noiseless).
+        gyro_noise_density: white noise [rad/s/sqrt(Hz)].
+        latitude_deg: site latitude [deg].
+        height_m: site height [m].
+        heading0_deg: heading of the first static [deg].
+        sequence: rotations as (axis name or unit vector in IMU axes, angle [deg]).
+
+    Returns:
+        The flight (IMU stream only) and its truth.
+    """
+    lat = latitude_deg * DEG
+    g = normal_gravity(lat, height_m)
+    w_ie = earth_rate_enu(lat)
+    dt = 1.0 / rate_hz
+    n_hold, n_rot = int(round(hold_s * rate_hz)), int(round(rotation_s * rate_hz))
+    C = rot_z(heading0_deg * DEG)
+    Cs, w_nb, faces = [], [], [_face_label(C.T @ [0, 0, 1.0])]
+    for step in (*sequence, None):
+        Cs.append(np.repeat(C[None], n_hold, axis=0))
+        w_nb.append(np.zeros((n_hold, 3)))
+        if step is None:
+            break
+        ax_spec, ang_deg = step
+        axis = (np.eye(3)["xyz".index(ax_spec)] if isinstance(ax_spec, str)
+                else np.asarray(ax_spec, float) / np.linalg.norm(ax_spec))
+        theta = ang_deg * DEG
+        tau = (np.arange(n_rot) + 0.5) / n_rot
+        phi = theta * (tau - np.sin(2 * np.pi * tau) / (2 * np.pi))
+        rate = theta / rotation_s * (1 - np.cos(2 * np.pi * tau))
+        K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+        R = (np.eye(3)[None] + np.sin(phi)[:, None, None] * K
+             + (1 - np.cos(phi))[:, None, None] * (K @ K)[None])
+        Cs.append(C[None] @ R)
+        w_nb.append(rate[:, None] * axis[None])
+        K_full = np.eye(3) + math.sin(theta) * K + (1 - math.cos(theta)) * (K @ K)
+        C = C @ K_full
+        faces.append(_face_label(C.T @ [0, 0, 1.0]))
+    Call = np.concatenate(Cs)
+    n = len(Call)
+    f_true = Call.transpose(0, 2, 1) @ np.array([0.0, 0.0, g])
+    w_true = np.concatenate(w_nb) + Call.transpose(0, 2, 1) @ w_ie
+    sa, sg = accel_noise_density * math.sqrt(rate_hz), gyro_noise_density * math.sqrt(rate_hz)
+    a_raw = accel.distort(f_true) + sa * rng.standard_normal((n, 3))
+    w_raw = gyro.distort(w_true) + sg * rng.standard_normal((n, 3))
+    df = pd.DataFrame(np.column_stack([np.arange(n) * dt, a_raw, w_raw]),
+                      columns=["t", "ax", "ay", "az", "wx", "wy", "wz"])
+    truth = SixFaceTruth(accel=accel, gyro=gyro, latitude_deg=latitude_deg, height_m=height_m,
+                         gravity=g, accelerometer_noise_density=accel_noise_density,
+                         gyroscope_noise_density=gyro_noise_density, faces=tuple(faces),
+                         heading0=heading0_deg * DEG)
+    return Flight(imu=df, meta={"source": "simulated six-face", "kind": "six-face"}), truth
+
+
+def _intrinsics_dict(x: AxisIntrinsics, bias_key: str, unit: float) -> dict[str, Any]:
+    return {"misalignment": list(x.misalignment), "scale": list(x.scale),
+            bias_key: [b / unit for b in x.bias]}
+
+
+def write_six_face(out: str | Path, *, seed: int = 0, overwrite: bool = False,
+                   **kwargs: Any) -> Path:
+    """Simulate (:func:`simulate_six_face`) and write a flight folder plus ``truth.yaml``.
+
+    Returns:
+        The folder.
+
+    Raises:
+        FileExistsError: if ``out`` already holds a data set and ``overwrite`` is False.
+    """
+    out = Path(out)
+    flight, truth = simulate_six_face(rng=np.random.default_rng(seed), **kwargs)
+    write_flight_csv(flight, out, overwrite=overwrite)
+    _write_truth(out / "truth.yaml", {
+        "kind": "six-face", "seed": seed, "latitude_deg": truth.latitude_deg, "height_m": truth.height_m,
+        "gravity_m_s2": truth.gravity, "faces": list(truth.faces),
+        "heading0_deg": truth.heading0 / DEG,
+        "accelerometer": _intrinsics_dict(truth.accel, "bias_m_s2", 1.0),
+        "gyroscope": _intrinsics_dict(truth.gyro, "bias_deg_s", DEG),
+        "accelerometer_noise_density": truth.accelerometer_noise_density,
+        "gyroscope_noise_density": truth.gyroscope_noise_density})
+    return out
