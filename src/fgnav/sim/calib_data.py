@@ -199,3 +199,108 @@ def write_six_face(out: str | Path, *, seed: int = 0, overwrite: bool = False,
         "accelerometer_noise_density": truth.accelerometer_noise_density,
         "gyroscope_noise_density": truth.gyroscope_noise_density})
     return out
+
+
+# --------------------------------------------------------------------------- allan
+
+
+def flicker_noise(n: int, rate_hz: float, bias_instability: float, rng: np.random.Generator) -> FloatArray:
+    """Flicker (1/f) noise of bias instability B, synthesised in the frequency domain.
+
+    The one-sided PSD is ``B^2 / (pi f)`` (IEEE Std 952's two-sided ``B^2 / (2 pi f)``) between
+    ``1/T`` and Nyquist, so the Allan deviation is flat at ``0.664 B`` inside that band.
+
+    Args:
+        n: number of samples.
+        rate_hz: sample rate [Hz].
+        bias_instability: B [unit of the signal].
+        rng: random generator.
+
+    Returns:
+        (n,) samples.
+    """
+    f = np.fft.rfftfreq(n, 1.0 / rate_hz)
+    psd = np.zeros_like(f)
+    psd[1:] = bias_instability**2 / (np.pi * f[1:])
+    amp = np.sqrt(psd * rate_hz * n / 2.0)
+    X = amp * (rng.standard_normal(len(f)) + 1j * rng.standard_normal(len(f))) / math.sqrt(2.0)
+    if n % 2 == 0:
+        X[-1] = amp[-1] * rng.standard_normal()  # the Nyquist bin of a real signal is real
+    return np.fft.irfft(X, n=n)
+
+
+@dataclass(frozen=True)
+class AxisNoiseTruth:
+    """Noise terms of one sensor type (applied to each of its three axes).
+
+    Attributes:
+        white: noise density N [unit/sqrt(Hz)].
+        bias_instability: B [unit].
+        random_walk: K [unit/s/sqrt(Hz)].
+    """
+
+    white: float
+    bias_instability: float
+    random_walk: float
+
+
+@dataclass(frozen=True)
+class AllanTruth:
+    """Truth of an Allan data set."""
+
+    accel: AxisNoiseTruth
+    gyro: AxisNoiseTruth
+    rate_hz: float
+    duration_s: float
+
+
+DEFAULT_ALLAN_ACCEL = AxisNoiseTruth(white=0.05 / 60.0, bias_instability=TABLE3_ACCEL_BIAS,
+                                     random_walk=0.664 * TABLE3_ACCEL_BIAS * math.sqrt(3.0 / 300.0))
+"""Accelerometer noise of the Allan set: VRW 0.05 m/s/sqrt(h) (Table 3's 5 m/s/sqrt(h) would hide the
+bias-instability floor until tau ~ 18 h), B = Table 3's 50 micro-g, K crossing the floor near 300 s."""
+DEFAULT_ALLAN_GYRO = AxisNoiseTruth(white=TABLE3_GYRO_ARW, bias_instability=TABLE3_GYRO_BIAS,
+                                    random_walk=0.664 * TABLE3_GYRO_BIAS * math.sqrt(3.0 / 300.0))
+"""Gyro noise of the Allan set: Table 3 ARW 0.05 deg/sqrt(h), B = Table 3's 5 deg/h, K crossing the
+floor near tau = 300 s."""
+
+
+def simulate_allan(*, rng: np.random.Generator, duration_s: float = 3600.0, rate_hz: float = 100.0,
+                   accel: AxisNoiseTruth = DEFAULT_ALLAN_ACCEL, gyro: AxisNoiseTruth = DEFAULT_ALLAN_GYRO,
+                   latitude_deg: float = 43.8) -> tuple[Flight, AllanTruth]:
+    """A static record (+Z up) with white noise, flicker bias and bias random walk on every axis.
+
+    White noise has per-sample sigma ``N sqrt(rate)``; the random walk steps by ``K sqrt(dt)``.
+    The constant gravity and Earth rate are added (they do not change the Allan deviation).
+
+    Returns:
+        The flight (IMU stream only) and its truth.
+    """
+    n = int(round(duration_s * rate_hz))
+    dt = 1.0 / rate_hz
+    cols = []
+    lat = latitude_deg * DEG
+    const = np.r_[0.0, 0.0, normal_gravity(lat, 0.0), earth_rate_enu(lat)]
+    for k, p in enumerate((accel,) * 3 + (gyro,) * 3):
+        x = p.white * math.sqrt(rate_hz) * rng.standard_normal(n)
+        if p.bias_instability > 0:
+            x += flicker_noise(n, rate_hz, p.bias_instability, rng)
+        if p.random_walk > 0:
+            x += np.cumsum(p.random_walk * math.sqrt(dt) * rng.standard_normal(n))
+        cols.append(x + const[k])
+    df = pd.DataFrame(np.column_stack([np.arange(n) * dt, *cols]),
+                      columns=["t", "ax", "ay", "az", "wx", "wy", "wz"])
+    return (Flight(imu=df, meta={"source": "simulated allan", "kind": "allan"}),
+            AllanTruth(accel=accel, gyro=gyro, rate_hz=rate_hz, duration_s=n * dt))
+
+
+def write_allan(out: str | Path, *, seed: int = 0, overwrite: bool = False, **kwargs: Any) -> Path:
+    """Simulate (:func:`simulate_allan`) and write a flight folder plus ``truth.yaml``."""
+    out = Path(out)
+    flight, truth = simulate_allan(rng=np.random.default_rng(seed), **kwargs)
+    write_flight_csv(flight, out, overwrite=overwrite)
+    _write_truth(out / "truth.yaml", {"kind": "allan", "seed": seed, "rate_hz": truth.rate_hz,
+                                      "duration_s": truth.duration_s,
+                                      "accelerometer": asdict(truth.accel), "gyroscope": asdict(truth.gyro),
+                                      "units": "white [unit/sqrt(Hz)], bias_instability [unit], "
+                                               "random_walk [unit/s/sqrt(Hz)]; unit m/s^2 or rad/s"})
+    return out
