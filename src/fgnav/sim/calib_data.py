@@ -304,3 +304,98 @@ def write_allan(out: str | Path, *, seed: int = 0, overwrite: bool = False, **kw
                                       "units": "white [unit/sqrt(Hz)], bias_instability [unit], "
                                                "random_walk [unit/s/sqrt(Hz)]; unit m/s^2 or rad/s"})
     return out
+
+
+# --------------------------------------------------------------------------- laser
+
+
+@dataclass(frozen=True)
+class LaserTruth:
+    """Truth of a laser reference data set (SI; see :mod:`fgnav.calib.laser`)."""
+
+    u0_px: float = 2051.3
+    k_s: float = 1.004
+    b_s: float = 0.35
+    k_az: float = 1.002
+    b_az: float = 0.15 * DEG
+    k_el: float = 0.998
+    b_el: float = -0.10 * DEG
+    sigma_0: float = 0.05
+    sigma_u_px: float = 0.1
+    sigma_az: float = 0.02 * DEG
+    sigma_el: float = 0.02 * DEG
+    outliers: tuple[int, ...] = field(default=())
+
+
+def simulate_laser_reference(*, rng: np.random.Generator, n: int = 400, truth: LaserTruth | None = None,
+                             outlier_fraction: float = 0.05, range_min_m: float = 20.0,
+                             range_max_m: float = 150.0, geometry: Any = None,
+                             ) -> tuple[pd.DataFrame, LaserTruth, Any]:
+    """Reference samples for :func:`fgnav.calib.laser.calibrate_laser`.
+
+    Targets are drawn uniformly in range, azimuth (-60..60 deg) and elevation (2..40 deg). The
+    raw pixel is the geometry's pixel of the *uncorrected* depth ``(S_ref - b_s) / k_s`` plus
+    pixel noise (and a range-independent floor mapped through the slope); the raw encoder angles
+    invert ``k raw + b`` and add noise. ``outlier_fraction`` of the samples get a gross error:
+    a reflection (range 5-50 m long), an occlusion (range 20-60 % short) or a tracking failure
+    (an angle off by 0.5-5 deg).
+
+    Returns:
+        The table (:data:`fgnav.calib.laser.REFERENCE_COLUMNS`), the truth (with outlier rows) and
+        the geometry.
+    """
+    from fgnav.calib.laser import LaserGeometry
+
+    g = geometry or LaserGeometry()
+    tr = truth or LaserTruth()
+    rng_ref = rng.uniform(range_min_m, range_max_m, n)
+    az_ref = rng.uniform(-60.0, 60.0, n) * DEG
+    el_ref = rng.uniform(2.0, 40.0, n) * DEG
+    depth = (rng_ref - tr.b_s) / tr.k_s
+    slope = g.pixel_pitch_m * depth**2 / (g.focal_length_m * g.baseline_m)  # |dS/du|
+    u = g.pixel(depth, tr.u0_px) + tr.sigma_u_px * rng.standard_normal(n)
+    u -= tr.sigma_0 / tr.k_s / slope * rng.standard_normal(n)
+    az = (az_ref - tr.b_az) / tr.k_az + tr.sigma_az * rng.standard_normal(n)
+    el = (el_ref - tr.b_el) / tr.k_el + tr.sigma_el * rng.standard_normal(n)
+    n_out = int(round(outlier_fraction * n))
+    bad = np.sort(rng.choice(n, n_out, replace=False))
+    for i in bad:
+        kind = rng.integers(3)
+        if kind == 0:
+            u[i] = g.pixel((rng_ref[i] + rng.uniform(5.0, 50.0) - tr.b_s) / tr.k_s, tr.u0_px)
+        elif kind == 1:
+            u[i] = g.pixel((rng_ref[i] * (1 - rng.uniform(0.2, 0.6)) - tr.b_s) / tr.k_s, tr.u0_px)
+        else:
+            off = rng.choice([-1.0, 1.0]) * rng.uniform(0.5, 5.0) * DEG
+            if rng.integers(2):
+                az[i] += off
+            else:
+                el[i] += off
+    df = pd.DataFrame({"u_px": u, "azimuth_raw_rad": az, "elevation_raw_rad": el, "range_ref_m": rng_ref,
+                       "azimuth_ref_rad": az_ref, "elevation_ref_rad": el_ref})
+    return df, LaserTruth(**{**asdict(tr), "outliers": tuple(int(i) for i in bad)}), g
+
+
+def write_laser_reference(out: str | Path, *, seed: int = 0, overwrite: bool = False,
+                          **kwargs: Any) -> Path:
+    """Write ``reference.csv``, ``geometry.yaml`` and ``truth.yaml`` into the folder ``out``.
+
+    Raises:
+        FileExistsError: if ``out/reference.csv`` exists and ``overwrite`` is False.
+    """
+    from fgnav.calib.laser import laser_geometry_dict
+    from fgnav.io.atomic import atomic_open
+
+    out = Path(out)
+    if (out / "reference.csv").exists() and not overwrite:
+        raise FileExistsError(out / "reference.csv")
+    df, tr, g = simulate_laser_reference(rng=np.random.default_rng(seed), **kwargs)
+    with atomic_open(out / "reference.csv", "w", newline="") as fh:
+        df.to_csv(fh, index=False, float_format="%.12g")
+    atomic_write_text(out / "geometry.yaml", yaml.safe_dump(laser_geometry_dict(g), sort_keys=False))
+    t = asdict(tr)
+    for k in ("b_az", "b_el", "sigma_az", "sigma_el"):
+        t[k + "_deg"] = t.pop(k) / DEG
+    _write_truth(out / "truth.yaml", {"kind": "laser-reference", "seed": seed, **t,
+                                      "units": "u0 px, b_s and sigma_0 m, sigma_u px, angles deg"})
+    return out
