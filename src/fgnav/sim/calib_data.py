@@ -399,3 +399,103 @@ def write_laser_reference(out: str | Path, *, seed: int = 0, overwrite: bool = F
     _write_truth(out / "truth.yaml", {"kind": "laser-reference", "seed": seed, **t,
                                       "units": "u0 px, b_s and sigma_0 m, sigma_u px, angles deg"})
     return out
+
+
+# --------------------------------------------------------------------------- radar
+
+
+@dataclass(frozen=True)
+class RadarTruth:
+    """Truth of a radar reference data set (SI)."""
+
+    enu_p_radar: tuple[float, float, float] = (300.0, -200.0, 15.0)
+    rpy: tuple[float, float, float] = (0.4 * DEG, -0.3 * DEG, 25.0 * DEG)
+    range_scale: float = 1.0008
+    range_bias: float = 2.5
+    azimuth_bias: float = 0.2 * DEG
+    elevation_bias: float = -0.15 * DEG
+    sigma_range_poly: tuple[float, float] = (1.0, 2e-4)
+    sigma_angle: float = 0.3 * DEG
+    outliers: tuple[int, ...] = field(default=())
+
+
+def reference_orbit(duration_s: float = 900.0, rate_hz: float = 10.0,
+                    origin: tuple[float, float, float] = (43.8, 125.3, 220.0)) -> Any:
+    """A reference trajectory: circles of 300-900 m radius, climbing 100-400 m, 20 m/s.
+
+    Returns:
+        A :class:`fgnav.io.trajectory.Trajectory` (yaw along the velocity, level flight).
+    """
+    from fgnav.io.trajectory import Trajectory
+
+    t = np.arange(0.0, duration_s, 1.0 / rate_hz)
+    radius = 600.0 + 300.0 * np.sin(2 * np.pi * t / duration_s)
+    ang = np.cumsum(np.r_[0.0, np.diff(t)] * 20.0 / radius)
+    p = np.column_stack([radius * np.cos(ang), radius * np.sin(ang),
+                         250.0 + 150.0 * np.sin(2 * np.pi * 1.5 * t / duration_s)])
+    v = np.gradient(p, t, axis=0)
+    rpy = np.column_stack([np.zeros_like(t), np.zeros_like(t), np.arctan2(v[:, 1], v[:, 0])])
+    return Trajectory(t_s=t, enu_p=p, enu_v=v, rpy=rpy, origin=origin, meta={"source": "simulated orbit"})
+
+
+def simulate_radar_reference(*, rng: np.random.Generator, truth: RadarTruth | None = None,
+                             duration_s: float = 900.0, rate_hz: float = 2.0,
+                             outlier_fraction: float = 0.05) -> tuple[pd.DataFrame, Any, RadarTruth]:
+    """Raw radar observations of :func:`reference_orbit` with the errors of ``truth``.
+
+    Noise: range ``sigma = c0 + c1 rho``, angles ``sigma_angle``. ``outlier_fraction`` of the
+    samples are false alarms (uniform range, azimuth and elevation) or multipath (range 10-100 m
+    long).
+
+    Returns:
+        The radar table (``t, range, azimuth, elevation``), the reference trajectory and the truth.
+    """
+    from fgnav.calib.radar import predict_aer
+    from fgnav.frames import rpy2matrix, wrap_angle
+
+    tr = truth or RadarTruth()
+    ref = reference_orbit(duration_s=duration_s)
+    t = np.arange(0.5, duration_s - 1.0, 1.0 / rate_hz)
+    x = np.column_stack([np.interp(t, ref.t_s, ref.enu_p[:, k]) for k in range(3)])
+    aer = predict_aer(x, np.array(tr.enu_p_radar), rpy2matrix(*tr.rpy))
+    n = len(t)
+    s_r = tr.sigma_range_poly[0] + tr.sigma_range_poly[1] * aer[:, 0]
+    rho = (aer[:, 0] + s_r * rng.standard_normal(n) - tr.range_bias) / tr.range_scale
+    az = wrap_angle(aer[:, 1] + tr.sigma_angle * rng.standard_normal(n) - tr.azimuth_bias)
+    el = aer[:, 2] + tr.sigma_angle * rng.standard_normal(n) - tr.elevation_bias
+    bad = np.sort(rng.choice(n, int(round(outlier_fraction * n)), replace=False))
+    for i in bad:
+        if rng.integers(2):
+            rho[i] = rng.uniform(100.0, 3000.0)
+            az[i] = rng.uniform(-np.pi, np.pi)
+            el[i] = rng.uniform(0.0, 30.0 * DEG)
+        else:
+            rho[i] += rng.uniform(10.0, 100.0)
+    df = pd.DataFrame({"t": t, "range": rho, "azimuth": az, "elevation": el})
+    return df, ref, RadarTruth(**{**asdict(tr), "outliers": tuple(int(i) for i in bad)})
+
+
+def write_radar_reference(out: str | Path, *, seed: int = 0, overwrite: bool = False, **kwargs: Any) -> Path:
+    """Write ``radar.csv``, ``reference.csv`` (trajectory format) and ``truth.yaml`` into ``out``.
+
+    Raises:
+        FileExistsError: if ``out/radar.csv`` exists and ``overwrite`` is False.
+    """
+    from fgnav.io.atomic import atomic_open
+    from fgnav.io.trajectory import write_trajectory
+
+    out = Path(out)
+    if (out / "radar.csv").exists() and not overwrite:
+        raise FileExistsError(out / "radar.csv")
+    df, ref, tr = simulate_radar_reference(rng=np.random.default_rng(seed), **kwargs)
+    with atomic_open(out / "radar.csv", "w", newline="") as fh:
+        df.to_csv(fh, index=False, float_format="%.12g")
+    write_trajectory(out / "reference.csv", ref)
+    t = asdict(tr)
+    t["rpy_deg"] = [v / DEG for v in t.pop("rpy")]
+    for k in ("azimuth_bias", "elevation_bias", "sigma_angle"):
+        t[k + "_deg"] = t.pop(k) / DEG
+    t["enu_p_radar_m"] = list(t.pop("enu_p_radar"))
+    t["sigma_range_poly_m"] = list(t.pop("sigma_range_poly"))
+    _write_truth(out / "truth.yaml", {"kind": "radar-reference", "seed": seed, **t})
+    return out
