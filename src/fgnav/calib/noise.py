@@ -215,7 +215,7 @@ def calibrate_noise(flight: Flight, *, per_decade: int = 10, max_tau_fraction: f
     imu = flight.imu
     t = imu["t"].to_numpy(float)
     dt = np.diff(t)
-    rate = 1.0 / float(np.median(dt))
+    rate = round(1.0 / float(np.median(dt)), 6)
     if np.max(np.abs(dt - 1.0 / rate)) > 0.2 / rate:
         raise CalibrationError(f"{flight.meta.get('source', 'the record')}: IMU sampling is irregular "
                                f"(intervals {dt.min():.4g}-{dt.max():.4g} s); Allan analysis needs a "

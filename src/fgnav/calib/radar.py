@@ -260,7 +260,7 @@ def calibrate_radar(track: RadarTrack, reference: Trajectory, *,
         def fun(x: FloatArray, m: FloatArray = m, S: FloatArray = S) -> FloatArray:
             return (resid(x)[m] / S[m]).ravel()
 
-        sol = least_squares(fun, x, loss="linear" if final else loss.value, f_scale=1.0, x_scale=xs,
+        sol = least_squares(fun, x, loss="linear" if final or loss is LossKind.NONE else loss.value, f_scale=1.0, x_scale=xs,
                             xtol=1e-13, ftol=1e-13, gtol=1e-13, max_nfev=300)
         x = sol.x
         p = unpack(x)[0]

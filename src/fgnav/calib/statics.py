@@ -13,6 +13,7 @@ a noisy MEMS part; absolute thresholds can be given instead. Runs of still sampl
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -193,3 +194,36 @@ def segment_from_slice(t_s: FloatArray, accel: FloatArray, gyro: FloatArray, i_s
                          t_end_s=float(t_s[i_stop - 1]), accel_mean=accel[sl].mean(axis=0),
                          accel_std=accel[sl].std(axis=0, ddof=1), gyro_mean=gyro[sl].mean(axis=0),
                          gyro_std=gyro[sl].std(axis=0, ddof=1))
+
+
+def find_face_segment(segments: list[StaticSegment], face: str, *, after_t_s: float = -math.inf,
+                      ) -> StaticSegment | None:
+    """The last detected segment with ``face`` up that starts after ``after_t_s``, or None.
+
+    The last one is taken so that a face the user redid while recording replaces the bad try.
+    """
+    hits = [s for s in segments if s.face == face and s.t_start_s > after_t_s]
+    return hits[-1] if hits else None
+
+
+def assess_segment(segment: StaticSegment | None, face: str, *, min_duration_s: float,
+                   max_accel_std: float) -> list[str]:
+    """Problems of a face's static segment (an empty list means it is good).
+
+    Args:
+        segment: the segment found for the face, or None.
+        face: the face that should be up.
+        min_duration_s: shortest acceptable still time [s].
+        max_accel_std: largest acceptable accelerometer standard deviation [m/s^2].
+    """
+    if segment is None:
+        return [f"no still segment with {face} up was found"]
+    problems = []
+    if segment.face != face:
+        problems.append(f"{segment.face or 'no axis'} is up, expected {face}")
+    if segment.duration_s < min_duration_s:
+        problems.append(f"only {segment.duration_s:.1f} s still (need {min_duration_s:.0f} s)")
+    if float(np.max(segment.accel_std)) > max_accel_std:
+        problems.append(f"accel std {float(np.max(segment.accel_std)):.3g} m/s² > {max_accel_std:g} "
+                        f"(vibration or handling)")
+    return problems

@@ -21,6 +21,7 @@ from fgnav.errors import FgnavError
 # (module, attribute) of every command or group attached to the root.
 _COMMANDS: list[tuple[str, str]] = [
     ("fgnav.cli.rig", "rig"),
+    ("fgnav.cli.calib", "calib"),
 ]
 
 
