@@ -305,13 +305,14 @@ def _gyro(t_s: FloatArray, gyro: FloatArray, segs: list[StaticSegment], ups: Flo
         rate_sem=np.array([np.maximum(s.gyro_std, 1e-15) / math.sqrt(s.n) for s in segs]),
         ups=ups, up_sem=up_sem, rot_t=tuple(rot_t), rot_w=tuple(rot_w), w_ie=earth_rate_enu(lat))
     b0 = prob.rate_means.mean(axis=0)
-    best = None
-    for psi in np.arange(0.0, 2 * np.pi, np.pi / 2):
-        p0 = np.r_[1.0, 0, 1.0, 0, 0, 1.0, b0, psi]
-        sol = least_squares(prob.residuals, p0, x_scale=np.r_[np.full(6, 1e-2), np.full(3, 1e-3), 0.1],
-                            xtol=1e-13, ftol=1e-13, gtol=1e-13, max_nfev=200)
-        if best is None or sol.cost < best.cost:
-            best = sol
+    xs = np.r_[np.full(6, 1e-2), np.full(3, 1e-3), 0.1]
+    tol = {"xtol": 1e-13, "ftol": 1e-13, "gtol": 1e-13}
+    # heading: fit the rest with psi0 = 0, scan psi0 on a grid, then refine everything
+    sol = least_squares(prob.residuals, np.r_[1.0, 0, 1.0, 0, 0, 1.0, b0, 0.0], x_scale=xs, max_nfev=60, **tol)
+    grid = np.arange(0.0, 2 * np.pi, np.pi / 12)
+    costs = [float(np.sum(prob.residuals(np.r_[sol.x[:9], psi]) ** 2)) for psi in grid]
+    best = least_squares(prob.residuals, np.r_[sol.x[:9], grid[int(np.argmin(costs))]], x_scale=xs,
+                         max_nfev=200, **tol)
     assert best is not None
     dof = max(len(best.fun) - len(segs) + 1 - 10, 1)  # one up component per static is redundant
     chi2 = float(best.fun @ best.fun / dof)

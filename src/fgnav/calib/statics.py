@@ -40,6 +40,8 @@ class StaticDetectionConfig:
         gyro_std_threshold: absolute gyro threshold [rad/s]; None: adaptive.
         accel_std_threshold: absolute accelerometer threshold [m/s^2]; None: adaptive.
         gyro_std_cap: upper bound of the adaptive gyro threshold [rad/s].
+        gyro_std_floor: lower bound of the adaptive gyro threshold [rad/s] (noiseless data).
+        accel_std_floor: lower bound of the adaptive accelerometer threshold [m/s^2].
         max_rate: largest mean raw angular rate of a still window [rad/s] (rejects rate tables).
     """
 
@@ -50,6 +52,8 @@ class StaticDetectionConfig:
     gyro_std_threshold: float | None = None
     accel_std_threshold: float | None = None
     gyro_std_cap: float = 0.02
+    gyro_std_floor: float = 1e-6
+    accel_std_floor: float = 1e-5
     max_rate: float = 0.1
 
 
@@ -168,10 +172,10 @@ def detect_static_segments(t_s: FloatArray, accel: FloatArray, gyro: FloatArray,
     a_lvl = a_std.max(axis=1)
     thr_g = cfg.gyro_std_threshold
     if thr_g is None:
-        thr_g = min(cfg.factor * float(np.percentile(g_lvl, 10)), cfg.gyro_std_cap)
+        thr_g = min(max(cfg.factor * float(np.percentile(g_lvl, 10)), cfg.gyro_std_floor), cfg.gyro_std_cap)
     thr_a = cfg.accel_std_threshold
     if thr_a is None:
-        thr_a = cfg.factor * float(np.percentile(a_lvl, 10))
+        thr_a = max(cfg.factor * float(np.percentile(a_lvl, 10)), cfg.accel_std_floor)
     still = (g_lvl < thr_g) & (a_lvl < thr_a) & (np.linalg.norm(g_mean, axis=1) < cfg.max_rate)
     logger.debug("static detection: window %d samples, gyro threshold %.3g rad/s, accel %.3g m/s^2",
                  w, thr_g, thr_a)
