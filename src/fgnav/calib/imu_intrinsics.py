@@ -57,6 +57,10 @@ logger = logging.getLogger(__name__)
 DEG = math.pi / 180.0
 _E_UP = np.array([0.0, 0.0, 1.0])
 _TRIL = ((0, 0), (1, 0), (1, 1), (2, 0), (2, 1), (2, 2))
+ACCEL_STD_FLOOR = 1e-6
+"""Smallest per-sample accelerometer noise assumed in the weights [m/s^2] (noiseless data)."""
+GYRO_STD_FLOOR = 1e-8
+"""Smallest per-sample gyro noise assumed in the weights [rad/s] (noiseless data)."""
 
 
 class FaceOrientation(enum.Enum):
@@ -164,7 +168,7 @@ def _accel_known(segs: list[StaticSegment], faces: list[str], g: float,
     for s, f in zip(segs, faces, strict=True):
         e = face_vector(f)
         a = s.accel_mean
-        sem = np.maximum(s.accel_std, 1e-12) / math.sqrt(s.n)
+        sem = np.maximum(s.accel_std, ACCEL_STD_FLOOR) / math.sqrt(s.n)
         for k in range(3):
             row = np.zeros(9)
             for c, (i, j) in enumerate(_TRIL):
@@ -187,7 +191,7 @@ def _accel_known(segs: list[StaticSegment], faces: list[str], g: float,
 
 def _accel_unknown(segs: list[StaticSegment], g: float) -> tuple[FloatArray, FloatArray, FloatArray, float]:
     a = np.array([s.accel_mean for s in segs])
-    sem = np.array([float(np.mean(s.accel_std)) / math.sqrt(s.n) for s in segs])
+    sem = np.array([max(float(np.mean(s.accel_std)), ACCEL_STD_FLOOR) / math.sqrt(s.n) for s in segs])
 
     def fun(p: FloatArray) -> FloatArray:
         M = _m_from_vec(p)
@@ -302,7 +306,7 @@ def _gyro(t_s: FloatArray, gyro: FloatArray, segs: list[StaticSegment], ups: Flo
         rot_w.append(gyro[sl])
     prob = _GyroProblem(
         rate_means=np.array([s.gyro_mean for s in segs]),
-        rate_sem=np.array([np.maximum(s.gyro_std, 1e-15) / math.sqrt(s.n) for s in segs]),
+        rate_sem=np.array([np.maximum(s.gyro_std, GYRO_STD_FLOOR) / math.sqrt(s.n) for s in segs]),
         ups=ups, up_sem=up_sem, rot_t=tuple(rot_t), rot_w=tuple(rot_w), w_ie=earth_rate_enu(lat))
     b0 = prob.rate_means.mean(axis=0)
     xs = np.r_[np.full(6, 1e-2), np.full(3, 1e-3), 0.1]
@@ -429,7 +433,7 @@ def calibrate_six_face(flight: Flight, *, latitude_deg: float, height_m: float =
     if estimate_gyro:
         a_means = np.array([s.accel_mean for s in segs])
         ups = _ups(a_means, p)
-        up_sem = np.array([float(np.mean(s.accel_std)) / math.sqrt(s.n) / g for s in segs])
+        up_sem = np.array([max(float(np.mean(s.accel_std)), ACCEL_STD_FLOOR) / math.sqrt(s.n) / g for s in segs])
         pg, covg, gyro_chi2, heading0, prob = _gyro(t_s, gyro, segs, ups, up_sem, latitude_deg * DEG)
         covg = covg + _accel_to_gyro_cov(prob, pg, a_means, p, cov)
         gyro_x, gyro_sig = _intrinsics(pg, covg)

@@ -290,8 +290,8 @@ def calibrate_laser(samples: LaserSamples, *, geometry: LaserGeometry | None = N
         wv = 1.0 / np.maximum(sig0**2 + (slope[inl] * sig_u) ** 2, 1e-12)
         coef, _ = nnls(A * wv[:, None], y * wv)
         sig0, sig_u = math.sqrt(max(coef[0], 1e-12)), math.sqrt(max(coef[1], 1e-12))
-        sig_az = float(np.sqrt(np.mean(res[inl, 1] ** 2)))
-        sig_el = float(np.sqrt(np.mean(res[inl, 2] ** 2)))
+        sig_az = max(float(np.sqrt(np.mean(res[inl, 1] ** 2))), 1e-12)  # floors: noiseless data
+        sig_el = max(float(np.sqrt(np.mean(res[inl, 2] ** 2))), 1e-12)
         w_all = rng_sigma(x_rng, all_m)
         whit = np.column_stack([res[:, 0] / w_all, res[:, 1] / sig_az, res[:, 2] / sig_el])
         inl = np.all(np.abs(whit) < outlier_threshold, axis=1)

@@ -1,0 +1,93 @@
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import yaml
+
+from fgnav.calib.imu_intrinsics import calibrate_six_face
+from fgnav.calib.laser import LaserSamples, calibrate_laser
+from fgnav.calib.rig_update import apply_imu_intrinsics, apply_laser, apply_radar, update_rig_file
+from fgnav.calib.radar import RadarTrack, calibrate_radar
+from fgnav.errors import RigError
+from fgnav.rig import StationKind, load_rig, rig_template
+from fgnav.sim.calib_data import simulate_laser_reference, simulate_radar_reference
+
+
+@pytest.fixture
+def rig_file(tmp_path):
+    p = tmp_path / "rig.yaml"
+    text = rig_template().replace("calibration: {}", "calibration:\n  site_survey: {by: someone, note: keep me}")
+    p.write_text(text)
+    return p
+
+
+@pytest.fixture(scope="module")
+def imu_cal(noiseless_six_face):
+    flight, truth = noiseless_six_face
+    return calibrate_six_face(flight, latitude_deg=truth.latitude_deg, height_m=truth.height_m)
+
+
+def test_imu_merge_keeps_other_sections_and_backs_up(rig_file, imu_cal):
+    before = load_rig(rig_file)
+    old_text = rig_file.read_text()
+    res = update_rig_file(rig_file, lambda r: apply_imu_intrinsics(r, imu_cal, source="x"))
+    after = load_rig(rig_file)
+    assert res.backup is not None and res.backup.read_text() == old_text
+    assert np.allclose(after.imu.accel.TK, imu_cal.accel.TK, atol=1e-12)
+    assert np.allclose(after.imu.gyro.bias, imu_cal.gyro.bias, atol=1e-15)
+    assert after.gnss == before.gnss and after.stations == before.stations and after.origin == before.origin
+    assert after.imu.gyroscope_noise_density == before.imu.gyroscope_noise_density
+    assert after.calibration["site_survey"] == {"by": "someone", "note": "keep me"}
+    assert after.calibration["imu_intrinsics"]["segments"] == 6
+    # a second update keeps the first one's notes and makes a second backup
+    res2 = update_rig_file(rig_file, lambda r: r)
+    assert res2.backup != res.backup and res2.backup.exists()
+    again = load_rig(rig_file)
+    assert again.calibration == after.calibration and again.stations == after.stations
+    assert np.allclose(again.imu.gyro.bias, after.imu.gyro.bias, rtol=1e-14, atol=0)  # deg <-> rad on disk
+
+
+def test_new_rig_file_is_created(tmp_path, imu_cal):
+    p = tmp_path / "new.yaml"
+    res = update_rig_file(p, lambda r: apply_imu_intrinsics(r, imu_cal))
+    assert res.backup is None and load_rig(p).imu.accel.scale == pytest.approx(imu_cal.accel.scale)
+
+
+def test_invalid_rig_is_left_untouched(tmp_path, imu_cal):
+    p = tmp_path / "bad.yaml"
+    p.write_text("schema_version: 1\nimu: {colour: red}\n")
+    with pytest.raises(RigError, match="colour"):
+        update_rig_file(p, lambda r: apply_imu_intrinsics(r, imu_cal))
+    assert p.read_text() == "schema_version: 1\nimu: {colour: red}\n"
+    assert not list(tmp_path.glob("*.bak*"))
+
+
+def test_laser_and_radar_station_updates(rig_file):
+    df, _, g = simulate_laser_reference(rng=np.random.default_rng(0), n=80)
+    lcal = calibrate_laser(LaserSamples(*(df[c].to_numpy() for c in df.columns)), geometry=g)
+    rdf, ref, _ = simulate_radar_reference(rng=np.random.default_rng(0), duration_s=200.0)
+    rcal = calibrate_radar(RadarTrack(*(rdf[c].to_numpy() for c in ("t", "range", "azimuth", "elevation"))), ref)
+    rig = load_rig(rig_file)
+    r1 = apply_laser(rig, lcal, "laser1")
+    st = r1.station("laser1")
+    assert st.range.scale == lcal.params.k_s and st.range.sigma_poly == lcal.range_sigma_poly
+    assert st.position_enu == rig.station("laser1").position_enu
+    r2 = apply_radar(r1, rcal, "radar1")
+    assert [s.id for s in r2.stations] == ["laser1", "radar1"]
+    assert r2.station("radar1").kind is StationKind.RADAR
+    assert np.allclose(r2.station("radar1").R, rcal.enu_R_radar)
+    assert r2.station("laser1") == st
+    with pytest.raises(RigError, match="no station"):
+        apply_laser(rig, lcal, "laser9")
+    with pytest.raises(RigError, match="not a radar"):
+        apply_radar(rig, rcal, "laser1")
+    # the written file reloads to the same rig
+    p = rig_file.with_name("r2.yaml")
+    update_rig_file(p, lambda _: r2)
+    back = load_rig(p)
+    assert back.stations[1].range == r2.stations[1].range
+    assert np.allclose(back.station("radar1").R, r2.station("radar1").R, atol=1e-12)
+    assert yaml.safe_load(p.read_text())["calibration"]["radar_radar1"]["samples"] == len(rcal.outliers)
+    assert dataclasses.replace(back, calibration={}) .gnss == rig.gnss
