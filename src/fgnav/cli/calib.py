@@ -98,7 +98,9 @@ def imu(log: Path, rig_path: Path | None, latitude_deg: float | None, height_m: 
     if wizard:
         if mode is FaceOrientation.UNKNOWN:
             raise CalibrationError("the wizard guides the six known faces; drop --orientation unknown")
-        segs = _wizard(log, det, min_still_s, max_accel_std_m_s2, yes)
+        # find short pieces too, so that a face held too briefly is reported rather than missed
+        wdet = StaticDetectionConfig(min_duration_s=min(2.0, min_still_s))
+        segs = _wizard(log, wdet, min_still_s, max_accel_std_m_s2, yes)
     else:
         fl = load_flight(log)
         imu_df = fl.imu
