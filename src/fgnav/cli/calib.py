@@ -126,7 +126,7 @@ def _wizard(log: Path, det: object, min_still_s: float, max_accel_std: float, ye
     import math
 
     from fgnav.calib.statics import assess_segment, detect_static_segments, find_face_segment
-    from fgnav.errors import CalibrationError
+    from fgnav.errors import CalibrationError, FgnavError
     from fgnav.io.flight import load_flight
 
     click.echo(f"Six-face calibration: six statics of at least {min_still_s:.0f} s, one per face, "
@@ -138,12 +138,19 @@ def _wizard(log: Path, det: object, min_still_s: float, max_accel_std: float, ye
             click.echo(f"\nStep {k}/6: put the IMU with {face} up and hold it still for {min_still_s:.0f} s.")
             if not yes:
                 click.prompt("press Enter when done", default="", show_default=False)
-            fl = load_flight(log)  # re-read: the file may still be growing
-            d = fl.imu
-            segs = detect_static_segments(d["t"].to_numpy(), d[["ax", "ay", "az"]].to_numpy(),
-                                          d[["wx", "wy", "wz"]].to_numpy(), config=det)  # type: ignore[arg-type]
-            seg = find_face_segment(segs, face, after_t_s=after)
-            problems = assess_segment(seg, face, min_duration_s=min_still_s, max_accel_std=max_accel_std)
+            try:
+                d = load_flight(log).imu  # re-read: the file may still be growing
+            except FgnavError as err:
+                if yes:
+                    raise
+                # a log being written can end in a partial row; let the user try again
+                click.echo(f"cannot read {log} yet: {err}")
+                seg, problems = None, ["the log could not be read"]
+            else:
+                segs = detect_static_segments(d["t"].to_numpy(), d[["ax", "ay", "az"]].to_numpy(),
+                                              d[["wx", "wy", "wz"]].to_numpy(), config=det)  # type: ignore[arg-type]
+                seg = find_face_segment(segs, face, after_t_s=after)
+                problems = assess_segment(seg, face, min_duration_s=min_still_s, max_accel_std=max_accel_std)
             if seg is not None:
                 click.echo(f"{seg.describe()}, {'ok' if not problems else 'NOT ok: ' + '; '.join(problems)}")
             else:
