@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+import io
+
 import numpy as np
 import pytest
 import yaml
@@ -155,3 +157,39 @@ def test_simulate_commands_write_their_data_sets(tmp_path):
         assert all((tmp_path / args[1] / f).exists() for f in files)
         again = r.invoke(group, args)
         assert again.exit_code != 0  # refuses to overwrite without --overwrite
+
+
+class _RecordingInput(io.RawIOBase):
+    """stdin for CliRunner that appends the next face of the record to imu.csv at each Enter."""
+
+    def __init__(self, path, df, cuts):
+        super().__init__()
+        self.path, self.df, self.cuts, self.k = path, df, list(cuts), 0
+
+    def readable(self):
+        return True
+
+    def readinto(self, b):
+        # one Enter per read: the user has turned the IMU and held the next face
+        if self.k < len(self.cuts):
+            self.df.iloc[: self.cuts[self.k]].to_csv(self.path / "imu.csv", index=False)
+        self.k += 1
+        b[:1] = b"\n"
+        return 1
+
+
+def test_wizard_follows_a_log_being_recorded(tmp_path):
+    flight, _ = simulate_six_face(rng=np.random.default_rng(8), hold_s=15.0)
+    df = flight.imu
+    rate, period = 100, 19.0  # 15 s hold + 4 s turn
+    cuts = [int((k * period + 15.5) * rate) for k in range(6)]
+    cuts[-1] = len(df)
+    log = tmp_path / "live"
+    log.mkdir()
+    df.iloc[:10].to_csv(log / "imu.csv", index=False)  # the recording has just started
+    stdin = _RecordingInput(log, df, cuts)
+    res = CliRunner().invoke(cli, ["calib", "imu", str(log), "--latitude-deg", "43.8", "--wizard",
+                                   "--min-still-s", "10"], input=stdin)
+    assert res.exit_code == 0, res.output
+    assert res.output.count(", ok") == 6
+    assert "Table 2." in res.output
