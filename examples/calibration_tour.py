@@ -44,7 +44,9 @@ def check(label: str, value: float, limit: float, unit: str = "") -> None:
     ok = bool(value <= limit)
     if not ok:
         FAILED.append(label)
-    print(f"  [{'PASS' if ok else 'FAIL'}] {label}: {value:.4g} {unit} (target <= {limit:g} {unit})")
+    print(
+        f"  [{'PASS' if ok else 'FAIL'}] {label}: {value:.4g} {unit} (target <= {limit:g} {unit})"
+    )
 
 
 def six_face(out: Path, seeds: int) -> None:
@@ -53,19 +55,28 @@ def six_face(out: Path, seeds: int) -> None:
     for seed in range(seeds):
         folder = sim.write_six_face(out / f"six_face_{seed}", seed=seed, overwrite=True)
         truth = yaml.safe_load((folder / "truth.yaml").read_text())
-        cal = calibrate_six_face(load_flight(folder), latitude_deg=truth["latitude_deg"],
-                                 height_m=truth["height_m"])
+        cal = calibrate_six_face(
+            load_flight(folder), latitude_deg=truth["latitude_deg"], height_m=truth["height_m"]
+        )
         if seed == 0:
             print(imu_tables(cal, truth_accel=sim.PAPER_ACCEL, truth_gyro=sim.PAPER_GYRO))
         assert cal.gyro is not None
         for est, tr in ((cal.accel, sim.PAPER_ACCEL), (cal.gyro, sim.PAPER_GYRO)):
-            worst["misalignment"] = max(worst["misalignment"],
-                                        float(np.max(np.abs(np.subtract(est.misalignment, tr.misalignment)))))
-            worst["scale"] = max(worst["scale"], float(np.max(np.abs(np.subtract(est.scale, tr.scale)))))
-        worst["accel bias"] = max(worst["accel bias"],
-                                  float(np.max(np.abs(np.subtract(cal.accel.bias, sim.PAPER_ACCEL.bias)))))
-        worst["gyro bias"] = max(worst["gyro bias"],
-                                 float(np.max(np.abs(np.subtract(cal.gyro.bias, sim.PAPER_GYRO.bias)))) / DEG)
+            worst["misalignment"] = max(
+                worst["misalignment"],
+                float(np.max(np.abs(np.subtract(est.misalignment, tr.misalignment)))),
+            )
+            worst["scale"] = max(
+                worst["scale"], float(np.max(np.abs(np.subtract(est.scale, tr.scale))))
+            )
+        worst["accel bias"] = max(
+            worst["accel bias"],
+            float(np.max(np.abs(np.subtract(cal.accel.bias, sim.PAPER_ACCEL.bias)))),
+        )
+        worst["gyro bias"] = max(
+            worst["gyro bias"],
+            float(np.max(np.abs(np.subtract(cal.gyro.bias, sim.PAPER_GYRO.bias)))) / DEG,
+        )
     print(f"worst error over {seeds} seed(s), accelerometer and gyroscope together:")
     check("misalignment S", worst["misalignment"], 0.002)
     check("scale K", worst["scale"], 0.002)
@@ -98,13 +109,26 @@ def laser(out: Path, seeds: int) -> None:
     for seed in range(seeds):
         folder = sim.write_laser_reference(out / f"laser_{seed}", seed=seed, overwrite=True)
         truth = yaml.safe_load((folder / "truth.yaml").read_text())
-        cal = calibrate_laser(read_laser_reference(folder / "reference.csv"),
-                              geometry=read_laser_geometry(folder / "geometry.yaml"))
+        cal = calibrate_laser(
+            read_laser_reference(folder / "reference.csv"),
+            geometry=read_laser_geometry(folder / "geometry.yaml"),
+        )
         if seed == 0:
             print(laser_table(cal))
-        tv = np.array([truth["u0_px"], truth["k_s"], truth["b_s"], truth["k_az"], truth["b_az_deg"] * DEG,
-                       truth["k_el"], truth["b_el_deg"] * DEG])
-        worst_z = max(worst_z, float(np.max(np.abs(cal.params.as_array() - tv) / cal.sigma.as_array())))
+        tv = np.array(
+            [
+                truth["u0_px"],
+                truth["k_s"],
+                truth["b_s"],
+                truth["k_az"],
+                truth["b_az_deg"] * DEG,
+                truth["k_el"],
+                truth["b_el_deg"] * DEG,
+            ]
+        )
+        worst_z = max(
+            worst_z, float(np.max(np.abs(cal.params.as_array() - tv) / cal.sigma.as_array()))
+        )
         flagged, true = set(np.flatnonzero(cal.outliers)), set(truth["outliers"])
         missed += len(true - flagged)
         false += len(flagged - true)
@@ -128,14 +152,19 @@ def radar(out: Path, seeds: int) -> None:
             print("with the surveyed yaw (azimuth bias estimated):")
             print(radar_table(cal))
             absorbed = calibrate_radar(track, ref)
-            print(f"without it, the yaw absorbs the azimuth bias: yaw {absorbed.rpy[2] / DEG:.4f}° = true yaw "
-                  f"{truth['rpy_deg'][2]:.4f}° - b_az {truth['azimuth_bias_deg']:.4f}° "
-                  f"(difference {absorbed.rpy[2] / DEG - truth['rpy_deg'][2] + truth['azimuth_bias_deg']:+.4f}°)")
+            yaw_t, b_az = truth["rpy_deg"][2], truth["azimuth_bias_deg"]
+            print(
+                f"without it, the yaw absorbs the azimuth bias: yaw {absorbed.rpy[2] / DEG:.4f}°"
+                f" = true yaw {yaw_t:.4f}° - b_az {b_az:.4f}°"
+                f" (difference {absorbed.rpy[2] / DEG - yaw_t + b_az:+.4f}°)"
+            )
         worst_p = max(worst_p, float(np.linalg.norm(cal.enu_p_radar - truth["enu_p_radar_m"])))
-        z = [(cal.range_bias - truth["range_bias"]) / cal.sigma_range_bias,
-             (cal.range_scale - truth["range_scale"]) / cal.sigma_range_scale,
-             (cal.azimuth_bias - truth["azimuth_bias_deg"] * DEG) / cal.sigma_azimuth_bias,
-             (cal.elevation_bias - truth["elevation_bias_deg"] * DEG) / cal.sigma_elevation_bias]
+        z = [
+            (cal.range_bias - truth["range_bias"]) / cal.sigma_range_bias,
+            (cal.range_scale - truth["range_scale"]) / cal.sigma_range_scale,
+            (cal.azimuth_bias - truth["azimuth_bias_deg"] * DEG) / cal.sigma_azimuth_bias,
+            (cal.elevation_bias - truth["elevation_bias_deg"] * DEG) / cal.sigma_elevation_bias,
+        ]
         worst_z = max(worst_z, float(np.max(np.abs(z))))
         flagged, true = set(np.flatnonzero(cal.outliers)), set(truth["outliers"])
         missed += len(true - flagged)
@@ -150,7 +179,9 @@ def radar(out: Path, seeds: int) -> None:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=3, help="data sets per procedure")
-    ap.add_argument("--out", type=Path, default=None, help="keep the data sets here (default: a temp dir)")
+    ap.add_argument(
+        "--out", type=Path, default=None, help="keep the data sets here (default: a temp dir)"
+    )
     args = ap.parse_args()
     t0 = time.time()
     with tempfile.TemporaryDirectory() as tmp:
@@ -159,7 +190,10 @@ def main() -> int:
         allan(out, args.seeds)
         laser(out, args.seeds)
         radar(out, args.seeds)
-    print(f"\n{'all targets met' if not FAILED else 'MISSED: ' + ', '.join(FAILED)} ({time.time() - t0:.0f} s)")
+    print(
+        f"\n{'all targets met' if not FAILED else 'MISSED: ' + ', '.join(FAILED)}"
+        f" ({time.time() - t0:.0f} s)"
+    )
     return 1 if FAILED else 0
 
 

@@ -3,7 +3,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fgnav.calib.imu_intrinsics import FaceOrientation, calibrate_six_face, gravity_at, integrate_rotation
+from fgnav.calib.imu_intrinsics import (
+    FaceOrientation,
+    calibrate_six_face,
+    gravity_at,
+    integrate_rotation,
+)
 from fgnav.calib.statics import detect_static_segments
 from fgnav.errors import CalibrationError
 from fgnav.frames import rot_x
@@ -34,10 +39,12 @@ def test_noiseless_recovers_tables_1_and_2(noiseless_six_face):
 
 def test_wrong_latitude_shows_the_earth_rate_is_used(noiseless_six_face):
     flight, truth = noiseless_six_face
-    good = calibrate_six_face(flight, latitude_deg=truth.latitude_deg, height_m=truth.height_m,
-                              gravity=truth.gravity)
-    bad = calibrate_six_face(flight, latitude_deg=-truth.latitude_deg, height_m=truth.height_m,
-                             gravity=truth.gravity)
+    good = calibrate_six_face(
+        flight, latitude_deg=truth.latitude_deg, height_m=truth.height_m, gravity=truth.gravity
+    )
+    bad = calibrate_six_face(
+        flight, latitude_deg=-truth.latitude_deg, height_m=truth.height_m, gravity=truth.gravity
+    )
     # the opposite hemisphere flips the vertical Earth rate: the statics no longer fit
     assert bad.gyro_chi2 > 1e6 * max(good.gyro_chi2, 1.0)
     assert any("chi-square" in w for w in bad.warnings)
@@ -49,7 +56,10 @@ def test_noisy_sigmas_are_honest_over_seeds():
     for seed in range(5):
         flight, truth = simulate_six_face(rng=np.random.default_rng(100 + seed), hold_s=40.0)
         cal = calibrate_six_face(flight, latitude_deg=truth.latitude_deg, height_m=truth.height_m)
-        for est, sig, tr in ((cal.accel, cal.accel_sigma, truth.accel), (cal.gyro, cal.gyro_sigma, truth.gyro)):
+        for est, sig, tr in (
+            (cal.accel, cal.accel_sigma, truth.accel),
+            (cal.gyro, cal.gyro_sigma, truth.gyro),
+        ):
             e, s = _err_and_sigma(est, sig, tr)
             z.extend(e / s)
     z = np.array(z)
@@ -60,10 +70,15 @@ def test_noisy_sigmas_are_honest_over_seeds():
 def test_unknown_orientations_with_twelve_poses():
     rng = np.random.default_rng(7)
     seq = tuple((tuple(rng.normal(size=3)), float(rng.uniform(60, 150))) for _ in range(13))
-    flight, truth = simulate_six_face(rng=rng, hold_s=12.0, sequence=seq, accel_noise_density=0.0,
-                                      gyro_noise_density=0.0)
-    cal = calibrate_six_face(flight, latitude_deg=truth.latitude_deg, height_m=truth.height_m,
-                             orientation=FaceOrientation.UNKNOWN)
+    flight, truth = simulate_six_face(
+        rng=rng, hold_s=12.0, sequence=seq, accel_noise_density=0.0, gyro_noise_density=0.0
+    )
+    cal = calibrate_six_face(
+        flight,
+        latitude_deg=truth.latitude_deg,
+        height_m=truth.height_m,
+        orientation=FaceOrientation.UNKNOWN,
+    )
     ea, _ = _err_and_sigma(cal.accel, cal.accel_sigma, truth.accel)
     eg, _ = _err_and_sigma(cal.gyro, cal.gyro_sigma, truth.gyro)
     assert np.max(np.abs(ea)) < 1e-8
@@ -73,8 +88,9 @@ def test_unknown_orientations_with_twelve_poses():
 def test_missing_faces_and_too_few_statics_are_errors(noiseless_six_face):
     flight, truth = noiseless_six_face
     d = flight.imu
-    segs = detect_static_segments(d["t"].to_numpy(), d[["ax", "ay", "az"]].to_numpy(),
-                                  d[["wx", "wy", "wz"]].to_numpy())
+    segs = detect_static_segments(
+        d["t"].to_numpy(), d[["ax", "ay", "az"]].to_numpy(), d[["wx", "wy", "wz"]].to_numpy()
+    )
     with pytest.raises(CalibrationError, match="at least 6"):
         calibrate_six_face(flight, latitude_deg=43.8, segments=segs[:5])
     with pytest.raises(CalibrationError, match=r"faces \['-Z'\] are missing"):

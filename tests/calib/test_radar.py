@@ -19,7 +19,9 @@ def _track(df):
 @pytest.fixture(scope="module")
 def noiseless():
     tr = RadarTruth(sigma_range_poly=(0.0, 0.0), sigma_angle=0.0)
-    return simulate_radar_reference(rng=np.random.default_rng(0), truth=tr, duration_s=300.0, outlier_fraction=0.0)
+    return simulate_radar_reference(
+        rng=np.random.default_rng(0), truth=tr, duration_s=300.0, outlier_fraction=0.0
+    )
 
 
 def test_noiseless_known_yaw_recovers_everything(noiseless):
@@ -38,7 +40,7 @@ def test_noiseless_unknown_yaw_absorbs_the_azimuth_bias(noiseless):
     cal = calibrate_radar(_track(df), ref)
     assert not cal.azimuth_bias_estimated and cal.azimuth_bias == 0.0
     assert np.allclose(cal.enu_p_radar, tr.enu_p_radar, atol=1e-5)
-    # the estimated frame predicts the corrected azimuth exactly: it is the true frame turned by b_az
+    # the estimated frame predicts the corrected azimuth: it is the true frame turned by b_az
     assert cal.rpy[2] == pytest.approx(tr.rpy[2] - tr.azimuth_bias, abs=1e-4)
     x = ref.enu_p[::50]
     a_true = predict_aer(x, np.array(tr.enu_p_radar), rpy2matrix(*tr.rpy))[:, 1]
@@ -52,11 +54,13 @@ def test_noisy_site_within_half_metre_biases_within_3_sigma_false_alarms_flagged
         df, ref, tr = simulate_radar_reference(rng=np.random.default_rng(seed), duration_s=600.0)
         cal = calibrate_radar(_track(df), ref, known_yaw=tr.rpy[2])
         assert np.linalg.norm(cal.enu_p_radar - tr.enu_p_radar) < 0.5
-        z += [(cal.range_bias - tr.range_bias) / cal.sigma_range_bias,
-              (cal.range_scale - tr.range_scale) / cal.sigma_range_scale,
-              (cal.azimuth_bias - tr.azimuth_bias) / cal.sigma_azimuth_bias,
-              (cal.elevation_bias - tr.elevation_bias) / cal.sigma_elevation_bias,
-              *((cal.enu_p_radar - tr.enu_p_radar) / cal.sigma_p)]
+        z += [
+            (cal.range_bias - tr.range_bias) / cal.sigma_range_bias,
+            (cal.range_scale - tr.range_scale) / cal.sigma_range_scale,
+            (cal.azimuth_bias - tr.azimuth_bias) / cal.sigma_azimuth_bias,
+            (cal.elevation_bias - tr.elevation_bias) / cal.sigma_elevation_bias,
+            *((cal.enu_p_radar - tr.enu_p_radar) / cal.sigma_p),
+        ]
         flagged = set(np.flatnonzero(cal.outliers))
         assert set(tr.outliers) <= flagged
         assert len(flagged - set(tr.outliers)) <= 0.005 * len(df)

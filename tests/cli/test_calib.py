@@ -40,16 +40,24 @@ def rig_file(tmp_path):
 def test_imu_yes_writes_the_rig_with_backup(six_face_dir, rig_file):
     res = _run("calib", "imu", six_face_dir, "--rig", rig_file, "--yes")
     assert res.exit_code == 0, res.output
-    assert "6 static segment(s) found" in res.output and "Table 1." in res.output and "Table 2." in res.output
+    assert (
+        "6 static segment(s) found" in res.output
+        and "Table 1." in res.output
+        and "Table 2." in res.output
+    )
     truth = yaml.safe_load((six_face_dir / "truth.yaml").read_text())
     rig = load_rig(rig_file)
     assert np.allclose(rig.imu.accel.scale, truth["accelerometer"]["scale"], atol=0.01)
-    assert np.allclose(np.array(rig.imu.gyro.bias) / DEG, truth["gyroscope"]["bias_deg_s"], atol=0.01)
+    assert np.allclose(
+        np.array(rig.imu.gyro.bias) / DEG, truth["gyroscope"]["bias_deg_s"], atol=0.01
+    )
     assert rig_file.with_name("rig.yaml.bak").read_text() == rig_template()
 
 
 def test_imu_declined_segments_abort_and_write_nothing(six_face_dir, rig_file):
-    res = CliRunner().invoke(cli, ["calib", "imu", str(six_face_dir), "--rig", str(rig_file)], input="n\n")
+    res = CliRunner().invoke(
+        cli, ["calib", "imu", str(six_face_dir), "--rig", str(rig_file)], input="n\n"
+    )
     assert res.exit_code == 1
     assert rig_file.read_text() == rig_template()
     assert not rig_file.with_name("rig.yaml.bak").exists()
@@ -70,8 +78,11 @@ def test_wizard_scripted_redo_then_accept(tmp_path, rig_file):
     log = _flight_with_bad_face(tmp_path)
     # Enter for each face; +Y is bad: redo (Enter again), then accept; finally confirm writing
     script = "\n" + "\n" + "redo\n" + "\n" + "accept\n" + "\n" * 4 + "y\n"
-    res = CliRunner().invoke(cli, ["calib", "imu", str(log), "--rig", str(rig_file), "--wizard",
-                                   "--min-still-s", "10"], input=script)
+    res = CliRunner().invoke(
+        cli,
+        ["calib", "imu", str(log), "--rig", str(rig_file), "--wizard", "--min-still-s", "10"],
+        input=script,
+    )
     assert res.exit_code == 0, res.output
     out = res.output
     assert "Step 1/6: put the IMU with +Z up" in out
@@ -84,24 +95,41 @@ def test_wizard_scripted_redo_then_accept(tmp_path, rig_file):
 
 def test_wizard_yes_fails_on_a_bad_face_with_one_line(tmp_path):
     log = _flight_with_bad_face(tmp_path)
-    res = CliRunner().invoke(cli, ["calib", "imu", str(log), "--latitude-deg", "43.8", "--wizard", "--yes",
-                                   "--min-still-s", "10"])
+    res = CliRunner().invoke(
+        cli,
+        [
+            "calib",
+            "imu",
+            str(log),
+            "--latitude-deg",
+            "43.8",
+            "--wizard",
+            "--yes",
+            "--min-still-s",
+            "10",
+        ],
+    )
     assert res.exit_code == 2
     assert res.output.strip().splitlines()[-1].startswith("fgnav: error: face +Y: only")
 
 
 def test_wizard_quit(tmp_path):
     log = _flight_with_bad_face(tmp_path)
-    res = CliRunner().invoke(cli, ["calib", "imu", str(log), "--latitude-deg", "43.8", "--wizard",
-                                   "--min-still-s", "10"], input="\n\nquit\n")
+    res = CliRunner().invoke(
+        cli,
+        ["calib", "imu", str(log), "--latitude-deg", "43.8", "--wizard", "--min-still-s", "10"],
+        input="\n\nquit\n",
+    )
     assert res.exit_code == 1 and "Aborted" in res.output
 
 
 def test_imu_without_latitude_is_a_one_line_error(six_face_dir):
     res = CliRunner().invoke(cli, ["calib", "imu", str(six_face_dir), "--yes"])
     assert res.exit_code == 2
-    assert res.output.strip() == ("fgnav: error: the site latitude is needed (gravity, Earth rate): give "
-                                  "--latitude-deg or a --rig with an origin")
+    assert res.output.strip() == (
+        "fgnav: error: the site latitude is needed (gravity, Earth rate): give "
+        "--latitude-deg or a --rig with an origin"
+    )
 
 
 def test_noise_laser_radar_commands(tmp_path, rig_file):
@@ -110,17 +138,47 @@ def test_noise_laser_radar_commands(tmp_path, rig_file):
     write_allan(tmp_path / "al", duration_s=600.0, rate_hz=20.0)
     write_laser_reference(tmp_path / "la", n=120)
     write_radar_reference(tmp_path / "ra", duration_s=200.0)
-    res = _run("calib", "noise", tmp_path / "al", "--rig", rig_file, "--kalibr", tmp_path / "k.yaml",
-               "--plot", tmp_path / "a.png", "-y")
+    res = _run(
+        "calib",
+        "noise",
+        tmp_path / "al",
+        "--rig",
+        rig_file,
+        "--kalibr",
+        tmp_path / "k.yaml",
+        "--plot",
+        tmp_path / "a.png",
+        "-y",
+    )
     assert res.exit_code == 0, res.output
     kal = yaml.safe_load((tmp_path / "k.yaml").read_text())
-    assert load_rig(rig_file).imu.gyroscope_noise_density == pytest.approx(kal["gyroscope_noise_density"])
-    res = _run("calib", "laser", tmp_path / "la" / "reference.csv", "--geometry", tmp_path / "la" / "geometry.yaml",
-               "--rig", rig_file, "--outliers-out", tmp_path / "flags.csv", "-y")
+    assert load_rig(rig_file).imu.gyroscope_noise_density == pytest.approx(
+        kal["gyroscope_noise_density"]
+    )
+    res = _run(
+        "calib",
+        "laser",
+        tmp_path / "la" / "reference.csv",
+        "--geometry",
+        tmp_path / "la" / "geometry.yaml",
+        "--rig",
+        rig_file,
+        "--outliers-out",
+        tmp_path / "flags.csv",
+        "-y",
+    )
     assert res.exit_code == 0, res.output
     assert "outliers flagged: 6 of 120" in res.output
-    res = _run("calib", "radar", tmp_path / "ra" / "radar.csv", "--reference", tmp_path / "ra" / "reference.csv",
-               "--rig", rig_file, "-y")
+    res = _run(
+        "calib",
+        "radar",
+        tmp_path / "ra" / "radar.csv",
+        "--reference",
+        tmp_path / "ra" / "reference.csv",
+        "--rig",
+        rig_file,
+        "-y",
+    )
     assert res.exit_code == 0, res.output
     rig = load_rig(rig_file)
     assert [s.id for s in rig.stations] == ["laser1", "radar1"]
@@ -147,10 +205,12 @@ def test_simulate_commands_write_their_data_sets(tmp_path):
     group = click.Group("simulate", commands={c.name: c for c in SIM_COMMANDS})
     assert sorted(group.commands) == ["allan", "laser-reference", "radar-reference", "six-face"]
     r = CliRunner()
-    for args, files in ((["six-face", "sf", "--hold-s", "12", "--noiseless"], ["imu.csv", "truth.yaml"]),
-                        (["allan", "al", "--duration-s", "60"], ["imu.csv", "truth.yaml"]),
-                        (["laser-reference", "la", "--samples", "40"], ["reference.csv", "geometry.yaml"]),
-                        (["radar-reference", "ra", "--duration-s", "60"], ["radar.csv", "reference.csv"])):
+    for args, files in (
+        (["six-face", "sf", "--hold-s", "12", "--noiseless"], ["imu.csv", "truth.yaml"]),
+        (["allan", "al", "--duration-s", "60"], ["imu.csv", "truth.yaml"]),
+        (["laser-reference", "la", "--samples", "40"], ["reference.csv", "geometry.yaml"]),
+        (["radar-reference", "ra", "--duration-s", "60"], ["radar.csv", "reference.csv"]),
+    ):
         args[1] = str(tmp_path / args[1])
         res = r.invoke(group, args)
         assert res.exit_code == 0, res.output
@@ -188,8 +248,11 @@ def test_wizard_follows_a_log_being_recorded(tmp_path):
     log.mkdir()
     df.iloc[:10].to_csv(log / "imu.csv", index=False)  # the recording has just started
     stdin = _RecordingInput(log, df, cuts)
-    res = CliRunner().invoke(cli, ["calib", "imu", str(log), "--latitude-deg", "43.8", "--wizard",
-                                   "--min-still-s", "10"], input=stdin)
+    res = CliRunner().invoke(
+        cli,
+        ["calib", "imu", str(log), "--latitude-deg", "43.8", "--wizard", "--min-still-s", "10"],
+        input=stdin,
+    )
     assert res.exit_code == 0, res.output
     assert res.output.count(", ok") == 6
     assert "Table 2." in res.output

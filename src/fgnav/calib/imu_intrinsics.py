@@ -134,7 +134,7 @@ def _m_from_vec(p: FloatArray) -> Mat3:
 
 
 def _intrinsics(p: FloatArray, cov: FloatArray) -> tuple[AxisIntrinsics, IntrinsicsSigma]:
-    """(S, K, b) and their sigmas from ``p = [m00, m10, m11, m20, m21, m22, b]`` and its covariance."""
+    """(S, K, b) and sigmas from ``p = [m00, m10, m11, m20, m21, m22, b]`` and its covariance."""
     m00, m10, m11, m20, m21, m22 = p[:6]
     q = np.array([m10 / m00, m20 / m00, m21 / m11, m00, m11, m22, *p[6:9]])
     J = np.zeros((9, 9))
@@ -144,9 +144,14 @@ def _intrinsics(p: FloatArray, cov: FloatArray) -> tuple[AxisIntrinsics, Intrins
     J[3, 0] = J[4, 2] = J[5, 5] = 1.0
     J[6:, 6:] = np.eye(3)
     sig = np.sqrt(np.maximum(np.diag(J @ cov[:9, :9] @ J.T), 0.0))
-    t3 = lambda v: (float(v[0]), float(v[1]), float(v[2]))  # noqa: E731
-    return (AxisIntrinsics(t3(q[0:3]), t3(q[3:6]), t3(q[6:9])),
-            IntrinsicsSigma(t3(sig[0:3]), t3(sig[3:6]), t3(sig[6:9])))
+
+    def t3(v: FloatArray) -> tuple[float, float, float]:
+        return (float(v[0]), float(v[1]), float(v[2]))
+
+    return (
+        AxisIntrinsics(t3(q[0:3]), t3(q[3:6]), t3(q[6:9])),
+        IntrinsicsSigma(t3(sig[0:3]), t3(sig[3:6]), t3(sig[6:9])),
+    )
 
 
 def _vec_from_intrinsics(x: AxisIntrinsics) -> FloatArray:
@@ -155,15 +160,18 @@ def _vec_from_intrinsics(x: AxisIntrinsics) -> FloatArray:
 
 
 def _covariance(J: FloatArray, chi2: float) -> FloatArray:
-    cov = np.linalg.pinv(J.T @ J)
-    return cov * max(1.0, chi2)
+    cov: FloatArray = np.asarray(np.linalg.pinv(J.T @ J), dtype=np.float64) * max(1.0, chi2)
+    return cov
 
 
 # ------------------------------------------------------------------ accelerometer
 
 
-def _accel_known(segs: list[StaticSegment], faces: list[str], g: float,
-                 ) -> tuple[FloatArray, FloatArray, FloatArray, float]:
+def _accel_known(
+    segs: list[StaticSegment],
+    faces: list[str],
+    g: float,
+) -> tuple[FloatArray, FloatArray, FloatArray, float]:
     rows, rhs, w = [], [], []
     for s, f in zip(segs, faces, strict=True):
         e = face_vector(f)
@@ -185,21 +193,34 @@ def _accel_known(segs: list[StaticSegment], faces: list[str], g: float,
     dof = max(len(y) - 9, 1)
     chi2 = float(r @ r / dof)
     M, b = _m_from_vec(p), p[6:]
-    res = np.array([M @ s.accel_mean - b - g * face_vector(f) for s, f in zip(segs, faces, strict=True)])
+    res = np.array(
+        [M @ s.accel_mean - b - g * face_vector(f) for s, f in zip(segs, faces, strict=True)]
+    )
     return p, _covariance(A, chi2), res, chi2
 
 
-def _accel_unknown(segs: list[StaticSegment], g: float) -> tuple[FloatArray, FloatArray, FloatArray, float]:
+def _accel_unknown(
+    segs: list[StaticSegment], g: float
+) -> tuple[FloatArray, FloatArray, FloatArray, float]:
     a = np.array([s.accel_mean for s in segs])
-    sem = np.array([max(float(np.mean(s.accel_std)), ACCEL_STD_FLOOR) / math.sqrt(s.n) for s in segs])
+    sem = np.array(
+        [max(float(np.mean(s.accel_std)), ACCEL_STD_FLOOR) / math.sqrt(s.n) for s in segs]
+    )
 
     def fun(p: FloatArray) -> FloatArray:
         M = _m_from_vec(p)
-        return (np.linalg.norm(a @ M.T - p[6:], axis=1) - g) / sem
+        out: FloatArray = (np.linalg.norm(a @ M.T - p[6:], axis=1) - g) / sem
+        return out
 
     p0 = np.array([1.0, 0, 1.0, 0, 0, 1.0, 0, 0, 0])
-    sol = least_squares(fun, p0, x_scale=np.r_[np.full(6, 0.01), np.full(3, 0.1)], xtol=1e-14,
-                        ftol=1e-14, gtol=1e-14)
+    sol = least_squares(
+        fun,
+        p0,
+        x_scale=np.r_[np.full(6, 0.01), np.full(3, 0.1)],
+        xtol=1e-14,
+        ftol=1e-14,
+        gtol=1e-14,
+    )
     dof = max(len(segs) - 9, 1)
     chi2 = float(sol.fun @ sol.fun / dof)
     res = np.zeros((len(segs), 3))
@@ -220,7 +241,8 @@ def _expm_batch(phi: FloatArray) -> FloatArray:
     K = np.zeros((len(phi), 3, 3))
     K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -phi[:, 2], phi[:, 1], -phi[:, 0]
     K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = phi[:, 2], -phi[:, 1], phi[:, 0]
-    return np.eye(3) + A[:, None, None] * K + B[:, None, None] * (K @ K)
+    out: FloatArray = np.eye(3) + A[:, None, None] * K + B[:, None, None] * (K @ K)
+    return out
 
 
 def _ordered_product(R: FloatArray) -> Mat3:
@@ -247,7 +269,7 @@ def integrate_rotation(t_s: FloatArray, omega: FloatArray) -> Mat3:
 
 
 def _level(up_imu: Vec3, heading: float) -> Mat3:
-    """``enu_R_imu`` whose up axis seen in IMU axes is ``up_imu``, turned by ``heading`` about up."""
+    """``enu_R_imu`` whose up axis in IMU axes is ``up_imu``, turned by ``heading`` about up."""
     u = up_imu / np.linalg.norm(up_imu)
     axis = np.cross(u, _E_UP)
     s, c = np.linalg.norm(axis), float(u @ _E_UP)
@@ -290,15 +312,21 @@ class _GyroProblem:
         k = 0
         for i in range(n):
             if i > 0:
-                up[i] = r[k:k + 3] * self.up_sem[i]
+                up[i] = r[k : k + 3] * self.up_sem[i]
                 k += 3
-            rate[i] = r[k:k + 3] * self.rate_sem[i]
+            rate[i] = r[k : k + 3] * self.rate_sem[i]
             k += 3
         return rate, up
 
 
-def _gyro(t_s: FloatArray, gyro: FloatArray, segs: list[StaticSegment], ups: FloatArray,
-          up_sem: FloatArray, lat: float) -> tuple[FloatArray, FloatArray, float, float, _GyroProblem]:
+def _gyro(
+    t_s: FloatArray,
+    gyro: FloatArray,
+    segs: list[StaticSegment],
+    ups: FloatArray,
+    up_sem: FloatArray,
+    lat: float,
+) -> tuple[FloatArray, FloatArray, float, float, _GyroProblem]:
     rot_t, rot_w = [], []
     for a, b in zip(segs[:-1], segs[1:], strict=True):
         sl = slice(a.i_stop - 1, b.i_start + 1)
@@ -307,16 +335,28 @@ def _gyro(t_s: FloatArray, gyro: FloatArray, segs: list[StaticSegment], ups: Flo
     prob = _GyroProblem(
         rate_means=np.array([s.gyro_mean for s in segs]),
         rate_sem=np.array([np.maximum(s.gyro_std, GYRO_STD_FLOOR) / math.sqrt(s.n) for s in segs]),
-        ups=ups, up_sem=up_sem, rot_t=tuple(rot_t), rot_w=tuple(rot_w), w_ie=earth_rate_enu(lat))
+        ups=ups,
+        up_sem=up_sem,
+        rot_t=tuple(rot_t),
+        rot_w=tuple(rot_w),
+        w_ie=earth_rate_enu(lat),
+    )
     b0 = prob.rate_means.mean(axis=0)
     xs = np.r_[np.full(6, 1e-2), np.full(3, 1e-3), 0.1]
     tol = {"xtol": 1e-13, "ftol": 1e-13, "gtol": 1e-13}
     # heading: fit the rest with psi0 = 0, scan psi0 on a grid, then refine everything
-    sol = least_squares(prob.residuals, np.r_[1.0, 0, 1.0, 0, 0, 1.0, b0, 0.0], x_scale=xs, max_nfev=60, **tol)
+    sol = least_squares(
+        prob.residuals, np.r_[1.0, 0, 1.0, 0, 0, 1.0, b0, 0.0], x_scale=xs, max_nfev=60, **tol
+    )
     grid = np.arange(0.0, 2 * np.pi, np.pi / 12)
     costs = [float(np.sum(prob.residuals(np.r_[sol.x[:9], psi]) ** 2)) for psi in grid]
-    best = least_squares(prob.residuals, np.r_[sol.x[:9], grid[int(np.argmin(costs))]], x_scale=xs,
-                         max_nfev=200, **tol)
+    best = least_squares(
+        prob.residuals,
+        np.r_[sol.x[:9], grid[int(np.argmin(costs))]],
+        x_scale=xs,
+        max_nfev=200,
+        **tol,
+    )
     assert best is not None
     dof = max(len(best.fun) - len(segs) + 1 - 10, 1)  # one up component per static is redundant
     chi2 = float(best.fun @ best.fun / dof)
@@ -328,11 +368,13 @@ def _gyro(t_s: FloatArray, gyro: FloatArray, segs: list[StaticSegment], ups: Flo
 def _ups(a_means: FloatArray, p_acc: FloatArray) -> FloatArray:
     """Unit up directions (n, 3) seen by the accelerometers calibrated with ``p_acc``."""
     f = a_means @ _m_from_vec(p_acc).T - p_acc[6:9]
-    return f / np.linalg.norm(f, axis=1)[:, None]
+    out: FloatArray = f / np.linalg.norm(f, axis=1)[:, None]
+    return out
 
 
-def _accel_to_gyro_cov(prob: _GyroProblem, pg: FloatArray, a_means: FloatArray, p_acc: FloatArray,
-                       cov_acc: FloatArray) -> FloatArray:
+def _accel_to_gyro_cov(
+    prob: _GyroProblem, pg: FloatArray, a_means: FloatArray, p_acc: FloatArray, cov_acc: FloatArray
+) -> FloatArray:
     """Covariance the accelerometer calibration error adds to the gyro estimate (10, 10).
 
     The up directions the gyro fit matches come from the calibrated accelerometers; a first-order
@@ -370,12 +412,17 @@ def gravity_at(latitude_deg: float, height_m: float = 0.0) -> float:
     return normal_gravity(latitude_deg * DEG, height_m)
 
 
-def calibrate_six_face(flight: Flight, *, latitude_deg: float, height_m: float = 0.0,
-                       gravity: float | None = None,
-                       orientation: FaceOrientation = FaceOrientation.KNOWN,
-                       segments: list[StaticSegment] | None = None,
-                       detection: StaticDetectionConfig | None = None,
-                       estimate_gyro: bool = True) -> ImuCalibration:
+def calibrate_six_face(
+    flight: Flight,
+    *,
+    latitude_deg: float,
+    height_m: float = 0.0,
+    gravity: float | None = None,
+    orientation: FaceOrientation = FaceOrientation.KNOWN,
+    segments: list[StaticSegment] | None = None,
+    detection: StaticDetectionConfig | None = None,
+    estimate_gyro: bool = True,
+) -> ImuCalibration:
     """Estimate accelerometer and gyroscope intrinsics (eq. 1-2) from a six-face record.
 
     Args:
@@ -401,31 +448,46 @@ def calibrate_six_face(flight: Flight, *, latitude_deg: float, height_m: float =
     if not -90.0 <= latitude_deg <= 90.0:
         raise CalibrationError(f"latitude {latitude_deg} deg is outside [-90, 90]")
     g = gravity if gravity is not None else gravity_at(latitude_deg, height_m)
-    segs = list(segments) if segments is not None else detect_static_segments(
-        t_s, accel, gyro, config=detection)
+    segs = (
+        list(segments)
+        if segments is not None
+        else detect_static_segments(t_s, accel, gyro, config=detection)
+    )
     warnings: list[str] = []
     need = 6 if orientation is FaceOrientation.KNOWN else 10
     if len(segs) < need:
-        raise CalibrationError(f"found {len(segs)} static segment(s) in {flight.meta.get('source', 'the record')}"
-                               f"; {orientation.value} orientations need at least {need}")
+        raise CalibrationError(
+            f"found {len(segs)} static segment(s) in {flight.meta.get('source', 'the record')}"
+            f"; {orientation.value} orientations need at least {need}"
+        )
     faces: list[str | None] = [s.face for s in segs]
     if orientation is FaceOrientation.KNOWN:
         if any(f is None for f in faces):
-            bad = [f"{s.t_start_s:.1f}-{s.t_end_s:.1f} s" for s, f in zip(segs, faces, strict=True) if f is None]
-            raise CalibrationError(f"static segment(s) at {', '.join(bad)} have no axis up; "
-                                   f"use unknown orientations or drop them")
-        missing = sorted({"+X", "-X", "+Y", "-Y", "+Z", "-Z"} - set(faces))  # type: ignore[arg-type]
+            bad = [
+                f"{s.t_start_s:.1f}-{s.t_end_s:.1f} s"
+                for s, f in zip(segs, faces, strict=True)
+                if f is None
+            ]
+            raise CalibrationError(
+                f"static segment(s) at {', '.join(bad)} have no axis up; "
+                f"use unknown orientations or drop them"
+            )
+        missing = sorted({"+X", "-X", "+Y", "-Y", "+Z", "-Z"} - {f for f in faces if f is not None})
         if missing:
-            raise CalibrationError(f"faces {missing} are missing from the statics (found {faces}); "
-                                   f"all six faces are needed")
+            raise CalibrationError(
+                f"faces {missing} are missing from the statics (found {faces}); "
+                f"all six faces are needed"
+            )
         p, cov, acc_res, acc_chi2 = _accel_known(segs, faces, g)  # type: ignore[arg-type]
     else:
         faces = [None] * len(segs)
         p, cov, acc_res, acc_chi2 = _accel_unknown(segs, g)
     accel_x, accel_sig = _intrinsics(p, cov)
     if acc_chi2 > 9.0:
-        warnings.append(f"accelerometer fit: reduced chi-square {acc_chi2:.1f}; the faces may not be "
-                        f"level or the unit moved")
+        warnings.append(
+            f"accelerometer fit: reduced chi-square {acc_chi2:.1f}; the faces may not be "
+            f"level or the unit moved"
+        )
     gyro_x = gyro_sig = None
     rate_res = up_res = None
     gyro_chi2 = float("nan")
@@ -433,18 +495,37 @@ def calibrate_six_face(flight: Flight, *, latitude_deg: float, height_m: float =
     if estimate_gyro:
         a_means = np.array([s.accel_mean for s in segs])
         ups = _ups(a_means, p)
-        up_sem = np.array([max(float(np.mean(s.accel_std)), ACCEL_STD_FLOOR) / math.sqrt(s.n) / g for s in segs])
-        pg, covg, gyro_chi2, heading0, prob = _gyro(t_s, gyro, segs, ups, up_sem, latitude_deg * DEG)
+        up_sem = np.array(
+            [max(float(np.mean(s.accel_std)), ACCEL_STD_FLOOR) / math.sqrt(s.n) / g for s in segs]
+        )
+        pg, covg, gyro_chi2, heading0, prob = _gyro(
+            t_s, gyro, segs, ups, up_sem, latitude_deg * DEG
+        )
         covg = covg + _accel_to_gyro_cov(prob, pg, a_means, p, cov)
         gyro_x, gyro_sig = _intrinsics(pg, covg)
         rate_res, up_res = prob.split(prob.residuals(pg))
         if gyro_chi2 > 9.0:
-            warnings.append(f"gyroscope fit: reduced chi-square {gyro_chi2:.1f}; check the rotations "
-                            f"between faces (vibration, slipping)")
+            warnings.append(
+                f"gyroscope fit: reduced chi-square {gyro_chi2:.1f}; check the rotations "
+                f"between faces (vibration, slipping)"
+            )
     for w in warnings:
         logger.warning(w)
-    return ImuCalibration(accel=accel_x, accel_sigma=accel_sig, gyro=gyro_x, gyro_sigma=gyro_sig,
-                          segments=tuple(segs), faces=tuple(faces), accel_residuals=acc_res,
-                          gyro_rate_residuals=rate_res, gyro_up_residuals=up_res, gravity=g,
-                          latitude_deg=latitude_deg, heading0=heading0, accel_chi2=acc_chi2,
-                          gyro_chi2=gyro_chi2, orientation=orientation, warnings=tuple(warnings))
+    return ImuCalibration(
+        accel=accel_x,
+        accel_sigma=accel_sig,
+        gyro=gyro_x,
+        gyro_sigma=gyro_sig,
+        segments=tuple(segs),
+        faces=tuple(faces),
+        accel_residuals=acc_res,
+        gyro_rate_residuals=rate_res,
+        gyro_up_residuals=up_res,
+        gravity=g,
+        latitude_deg=latitude_deg,
+        heading0=heading0,
+        accel_chi2=acc_chi2,
+        gyro_chi2=gyro_chi2,
+        orientation=orientation,
+        warnings=tuple(warnings),
+    )

@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: BSD-3-Clause
 # Copyright the fgnav developers
-"""Calibration of the laser ranging-and-angle sensor, reference paper eq. 4-5.
+r"""Calibration of the laser ranging-and-angle sensor, reference paper eq. 4-5.
 
 Range model (slant laser triangulation)
     The emitter sits at a lateral offset ``b`` (baseline) from the receiving lens of focal
@@ -52,8 +52,14 @@ from fgnav.rig import LossKind
 logger = logging.getLogger(__name__)
 
 DEG = math.pi / 180.0
-REFERENCE_COLUMNS = ("u_px", "azimuth_raw_rad", "elevation_raw_rad", "range_ref_m", "azimuth_ref_rad",
-                     "elevation_ref_rad")
+REFERENCE_COLUMNS = (
+    "u_px",
+    "azimuth_raw_rad",
+    "elevation_raw_rad",
+    "range_ref_m",
+    "azimuth_ref_rad",
+    "elevation_ref_rad",
+)
 """Columns of a laser reference CSV (one row per reference sample)."""
 
 
@@ -84,7 +90,11 @@ class LaserGeometry:
     def pixel(self, depth_m: FloatArray, u0_px: float) -> FloatArray:
         """Inverse of :meth:`depth`: the pixel coordinate of a target at ``depth_m``."""
         f, b = self.focal_length_m, self.baseline_m
-        return u0_px + (f * b / np.asarray(depth_m, float) - f * math.tan(self.tilt_rad)) / self.pixel_pitch_m
+        return (
+            u0_px
+            + (f * b / np.asarray(depth_m, float) - f * math.tan(self.tilt_rad))
+            / self.pixel_pitch_m
+        )
 
 
 @dataclass(frozen=True)
@@ -111,7 +121,9 @@ class LaserParams:
 
     def as_array(self) -> FloatArray:
         """The seven values in field order."""
-        return np.array([self.u0_px, self.k_s, self.b_s, self.k_az, self.b_az, self.k_el, self.b_el])
+        return np.array(
+            [self.u0_px, self.k_s, self.b_s, self.k_az, self.b_az, self.k_el, self.b_el]
+        )
 
 
 @dataclass(frozen=True)
@@ -187,38 +199,78 @@ def read_laser_reference(path: str | Path) -> LaserSamples:
     try:
         df = pd.read_csv(path, comment="#", skipinitialspace=True)
     except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as err:
-        raise CalibrationError(f"{path}: not a readable CSV file ({str(err).splitlines()[0]})") from err
+        raise CalibrationError(
+            f"{path}: not a readable CSV file ({str(err).splitlines()[0]})"
+        ) from err
     missing = [c for c in REFERENCE_COLUMNS if c not in df.columns]
     if missing:
-        raise CalibrationError(f"{path}: missing column(s) {missing}; expected {list(REFERENCE_COLUMNS)}")
+        raise CalibrationError(
+            f"{path}: missing column(s) {missing}; expected {list(REFERENCE_COLUMNS)}"
+        )
     arr = {}
     for c in REFERENCE_COLUMNS:
         v = pd.to_numeric(df[c], errors="coerce").to_numpy(float)
         bad = np.flatnonzero(~np.isfinite(v))
         if len(bad):
-            raise CalibrationError(f"{path}: row {bad[0] + 2} column {c!r}: expected a finite number, "
-                                   f"found {df[c].iloc[bad[0]]!r}")
+            raise CalibrationError(
+                f"{path}: row {bad[0] + 2} column {c!r}: expected a finite number, "
+                f"found {df[c].iloc[bad[0]]!r}"
+            )
         arr[c] = v
     if np.any(arr["range_ref_m"] <= 0):
         raise CalibrationError(f"{path}: range_ref_m must be positive")
-    return LaserSamples(arr["u_px"], arr["azimuth_raw_rad"], arr["elevation_raw_rad"], arr["range_ref_m"],
-                        arr["azimuth_ref_rad"], arr["elevation_ref_rad"])
+    return LaserSamples(
+        arr["u_px"],
+        arr["azimuth_raw_rad"],
+        arr["elevation_raw_rad"],
+        arr["range_ref_m"],
+        arr["azimuth_ref_rad"],
+        arr["elevation_ref_rad"],
+    )
 
 
-def _fit(fun: Callable[[FloatArray], FloatArray], x0: FloatArray, loss: LossKind,
-         x_scale: FloatArray) -> tuple[FloatArray, FloatArray]:
-    sol = least_squares(fun, x0, loss="linear" if loss is LossKind.NONE else loss.value, f_scale=1.0,
-                        x_scale=x_scale, xtol=1e-14, ftol=1e-14, gtol=1e-14, max_nfev=500)
+def _fit(
+    fun: Callable[[FloatArray], FloatArray], x0: FloatArray, loss: LossKind, x_scale: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    sol = least_squares(
+        fun,
+        x0,
+        loss="linear" if loss is LossKind.NONE else loss.value,
+        f_scale=1.0,
+        x_scale=x_scale,
+        xtol=1e-14,
+        ftol=1e-14,
+        gtol=1e-14,
+        max_nfev=500,
+    )
     return sol.x, sol.jac
+
+
+@dataclass(frozen=True)
+class _Whitened:
+    """Residuals of one channel on a sample mask, divided by their sigma (bound per pass)."""
+
+    fn: Callable[[FloatArray, FloatArray], FloatArray]
+    mask: FloatArray
+    sigma: FloatArray | float
+
+    def __call__(self, x: FloatArray) -> FloatArray:
+        out: FloatArray = self.fn(x, self.mask) / self.sigma
+        return out
 
 
 def _robust_std(r: FloatArray) -> float:
     return float(1.4826 * np.median(np.abs(r - np.median(r)))) + 1e-15
 
 
-def calibrate_laser(samples: LaserSamples, *, geometry: LaserGeometry | None = None,
-                    loss: LossKind = LossKind.CAUCHY, outlier_threshold: float = 4.0,
-                    iterations: int = 4) -> LaserCalibration:
+def calibrate_laser(
+    samples: LaserSamples,
+    *,
+    geometry: LaserGeometry | None = None,
+    loss: LossKind = LossKind.CAUCHY,
+    outlier_threshold: float = 4.0,
+    iterations: int = 4,
+) -> LaserCalibration:
     """Estimate the laser range and angle calibration (module docstring) from reference samples.
 
     Args:
@@ -239,8 +291,11 @@ def calibrate_laser(samples: LaserSamples, *, geometry: LaserGeometry | None = N
     n = len(s.u_px)
     if n < 10:
         raise CalibrationError(f"{n} laser reference samples; at least 10 are needed")
-    for name, v in (("range_ref_m", s.range_ref), ("azimuth_ref_rad", s.azimuth_ref),
-                    ("elevation_ref_rad", s.elevation_ref)):
+    for name, v in (
+        ("range_ref_m", s.range_ref),
+        ("azimuth_ref_rad", s.azimuth_ref),
+        ("elevation_ref_rad", s.elevation_ref),
+    ):
         if np.ptp(v) <= 1e-9 * max(1.0, float(np.max(np.abs(v)))):
             raise CalibrationError(f"{name} does not vary; its scale and bias cannot be separated")
     f, b = g.focal_length_m, g.baseline_m
@@ -253,11 +308,15 @@ def calibrate_laser(samples: LaserSamples, *, geometry: LaserGeometry | None = N
 
     def r_rng(x: FloatArray, m: FloatArray) -> FloatArray:
         depth = g.depth(s.u_px[m], x[0])
-        return x[1] * depth + x[2] - s.range_ref[m]
+        out: FloatArray = x[1] * depth + x[2] - s.range_ref[m]
+        return out
 
     def rng_sigma(x: FloatArray, m: FloatArray) -> FloatArray:
         depth = np.abs(g.depth(s.u_px[m], x[0]))
-        return np.sqrt(sig0**2 + (x[1] * g.pixel_pitch_m * depth**2 / (f * b) * sig_u) ** 2)
+        out: FloatArray = np.sqrt(
+            sig0**2 + (x[1] * g.pixel_pitch_m * depth**2 / (f * b) * sig_u) ** 2
+        )
+        return out
 
     def r_ang(x: FloatArray, raw: FloatArray, ref: FloatArray, m: FloatArray) -> FloatArray:
         return wrap_angle(x[0] * raw[m] + x[1] - ref[m])
@@ -267,20 +326,38 @@ def calibrate_laser(samples: LaserSamples, *, geometry: LaserGeometry | None = N
         m = inl if final else np.ones(n, bool)
         lk = LossKind.NONE if final else loss
         w_r = rng_sigma(x_rng, m)
-        x_rng, J_rng = _fit(lambda x, m=m, w=w_r: r_rng(x, m) / w, x_rng, lk, np.array([1.0, 1e-3, 0.1]))
-        x_az, J_az = _fit(lambda x, m=m: r_ang(x, s.azimuth_raw, s.azimuth_ref, m) / sig_az, x_az, lk,
-                          np.array([1e-3, 1e-3]))
-        x_el, J_el = _fit(lambda x, m=m: r_ang(x, s.elevation_raw, s.elevation_ref, m) / sig_el, x_el, lk,
-                          np.array([1e-3, 1e-3]))
+        x_rng, J_rng = _fit(_Whitened(r_rng, m, w_r), x_rng, lk, np.array([1.0, 1e-3, 0.1]))
+        x_az, J_az = _fit(
+            _Whitened(lambda x, m: r_ang(x, s.azimuth_raw, s.azimuth_ref, m), m, sig_az),
+            x_az,
+            lk,
+            np.array([1e-3, 1e-3]),
+        )
+        x_el, J_el = _fit(
+            _Whitened(lambda x, m: r_ang(x, s.elevation_raw, s.elevation_ref, m), m, sig_el),
+            x_el,
+            lk,
+            np.array([1e-3, 1e-3]),
+        )
         all_m = np.ones(n, bool)
-        res = np.column_stack([r_rng(x_rng, all_m), r_ang(x_az, s.azimuth_raw, s.azimuth_ref, all_m),
-                               r_ang(x_el, s.elevation_raw, s.elevation_ref, all_m)])
+        res = np.column_stack(
+            [
+                r_rng(x_rng, all_m),
+                r_ang(x_az, s.azimuth_raw, s.azimuth_ref, all_m),
+                r_ang(x_el, s.elevation_raw, s.elevation_ref, all_m),
+            ]
+        )
         if final:
             break
         # noise model from the current inliers (robust scale for the first pass)
         if it == 0:
-            z = np.column_stack([res[:, 0] / _robust_std(res[:, 0]), res[:, 1] / _robust_std(res[:, 1]),
-                                 res[:, 2] / _robust_std(res[:, 2])])
+            z = np.column_stack(
+                [
+                    res[:, 0] / _robust_std(res[:, 0]),
+                    res[:, 1] / _robust_std(res[:, 1]),
+                    res[:, 2] / _robust_std(res[:, 2]),
+                ]
+            )
             inl = np.all(np.abs(z) < outlier_threshold, axis=1)
         depth = np.abs(g.depth(s.u_px, x_rng[0]))
         slope = x_rng[1] * g.pixel_pitch_m * depth**2 / (f * b)
@@ -295,14 +372,20 @@ def calibrate_laser(samples: LaserSamples, *, geometry: LaserGeometry | None = N
         w_all = rng_sigma(x_rng, all_m)
         whit = np.column_stack([res[:, 0] / w_all, res[:, 1] / sig_az, res[:, 2] / sig_el])
         inl = np.all(np.abs(whit) < outlier_threshold, axis=1)
-        logger.debug("laser pass %d: %d inliers, sigma_0 %.3g m, sigma_u %.3g px", it, inl.sum(), sig0, sig_u)
+        logger.debug(
+            "laser pass %d: %d inliers, sigma_0 %.3g m, sigma_u %.3g px", it, inl.sum(), sig0, sig_u
+        )
     w_all = rng_sigma(x_rng, np.ones(n, bool))
     whit = np.column_stack([res[:, 0] / w_all, res[:, 1] / sig_az, res[:, 2] / sig_el])
     n_in = int(inl.sum())
     if n_in < 10:
-        raise CalibrationError(f"only {n_in} of {n} laser samples are inliers; check the reference data")
-    chi2 = tuple(float(np.sum(whit[inl, k] ** 2) / max(n_in - p, 1)) for k, p in enumerate((3, 2, 2)))
-    sig = []
+        raise CalibrationError(
+            f"only {n_in} of {n} laser samples are inliers; check the reference data"
+        )
+    chi2 = tuple(
+        float(np.sum(whit[inl, k] ** 2) / max(n_in - p, 1)) for k, p in enumerate((3, 2, 2))
+    )
+    sig: list[float] = []
     for J, c2 in ((J_rng, chi2[0]), (J_az, chi2[1]), (J_el, chi2[2])):
         cov = np.linalg.pinv(J.T @ J) * max(1.0, c2)
         sig.extend(np.sqrt(np.diag(cov)))
@@ -311,18 +394,31 @@ def calibrate_laser(samples: LaserSamples, *, geometry: LaserGeometry | None = N
     c2 = g.pixel_pitch_m * sig_u / (params.k_s * f * b)
     if inl.sum() < n:
         logger.info("laser: %d of %d samples flagged as outliers", n - n_in, n)
-    return LaserCalibration(params=params, sigma=sigma, geometry=g, sigma_0=sig0, sigma_u_px=sig_u,
-                            sigma_az=sig_az, sigma_el=sig_el, range_sigma_poly=(sig0, 0.0, c2),
-                            outliers=~inl, residuals=res, whitened=whit, chi2=chi2,  # type: ignore[arg-type]
-                            n_samples=n)
+    return LaserCalibration(
+        params=params,
+        sigma=sigma,
+        geometry=g,
+        sigma_0=sig0,
+        sigma_u_px=sig_u,
+        sigma_az=sig_az,
+        sigma_el=sig_el,
+        range_sigma_poly=(sig0, 0.0, c2),
+        outliers=~inl,
+        residuals=res,
+        whitened=whit,
+        chi2=chi2,  # type: ignore[arg-type]
+        n_samples=n,
+    )
 
 
 _GEOMETRY_KEYS = ("focal_length_m", "baseline_m", "tilt_deg", "pixel_pitch_um", "u0_nominal_px")
 
 
 def read_laser_geometry(path: str | Path) -> LaserGeometry:
-    """Read a nominal geometry YAML (keys ``focal_length_m, baseline_m, tilt_deg, pixel_pitch_um,
-    u0_nominal_px``; missing keys keep the defaults).
+    """Read a nominal geometry YAML.
+
+    Keys ``focal_length_m, baseline_m, tilt_deg, pixel_pitch_um, u0_nominal_px``; missing keys keep
+    the defaults.
 
     Raises:
         CalibrationError: naming the file and the key on an unknown key or a bad value.
@@ -333,7 +429,9 @@ def read_laser_geometry(path: str | Path) -> LaserGeometry:
     try:
         data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
     except (OSError, yaml.YAMLError) as err:
-        raise CalibrationError(f"{path}: cannot read the laser geometry ({str(err).splitlines()[0]})") from err
+        raise CalibrationError(
+            f"{path}: cannot read the laser geometry ({str(err).splitlines()[0]})"
+        ) from err
     if not isinstance(data, dict):
         raise CalibrationError(f"{path}: expected a mapping with keys {list(_GEOMETRY_KEYS)}")
     unknown = sorted(set(data) - set(_GEOMETRY_KEYS))
@@ -343,18 +441,27 @@ def read_laser_geometry(path: str | Path) -> LaserGeometry:
         if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
             raise CalibrationError(f"{path}: {k}: expected a number, found {v!r}")
     d = LaserGeometry()
-    geo = LaserGeometry(focal_length_m=float(data.get("focal_length_m", d.focal_length_m)),
-                        baseline_m=float(data.get("baseline_m", d.baseline_m)),
-                        tilt_rad=float(data.get("tilt_deg", d.tilt_rad / DEG)) * DEG,
-                        pixel_pitch_m=float(data.get("pixel_pitch_um", d.pixel_pitch_m * 1e6)) * 1e-6,
-                        u0_nominal_px=float(data.get("u0_nominal_px", d.u0_nominal_px)))
+    geo = LaserGeometry(
+        focal_length_m=float(data.get("focal_length_m", d.focal_length_m)),
+        baseline_m=float(data.get("baseline_m", d.baseline_m)),
+        tilt_rad=float(data.get("tilt_deg", d.tilt_rad / DEG)) * DEG,
+        pixel_pitch_m=float(data.get("pixel_pitch_um", d.pixel_pitch_m * 1e6)) * 1e-6,
+        u0_nominal_px=float(data.get("u0_nominal_px", d.u0_nominal_px)),
+    )
     for k in ("focal_length_m", "baseline_m", "pixel_pitch_m"):
         if getattr(geo, k) <= 0:
-            raise CalibrationError(f"{path}: {k.replace('pixel_pitch_m', 'pixel_pitch_um')} must be positive")
+            raise CalibrationError(
+                f"{path}: {k.replace('pixel_pitch_m', 'pixel_pitch_um')} must be positive"
+            )
     return geo
 
 
 def laser_geometry_dict(g: LaserGeometry) -> dict[str, float]:
     """The on-disk mapping of a geometry (inverse of :func:`read_laser_geometry`)."""
-    return {"focal_length_m": g.focal_length_m, "baseline_m": g.baseline_m, "tilt_deg": g.tilt_rad / DEG,
-            "pixel_pitch_um": g.pixel_pitch_m * 1e6, "u0_nominal_px": g.u0_nominal_px}
+    return {
+        "focal_length_m": g.focal_length_m,
+        "baseline_m": g.baseline_m,
+        "tilt_deg": g.tilt_rad / DEG,
+        "pixel_pitch_um": g.pixel_pitch_m * 1e6,
+        "u0_nominal_px": g.u0_nominal_px,
+    }

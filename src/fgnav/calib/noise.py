@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: BSD-3-Clause
 # Copyright the fgnav developers
-"""IMU noise parameters from the Allan deviation of a long static record.
+r"""IMU noise parameters from the Allan deviation of a long static record.
 
 For each axis the overlapping Allan deviation (allantools ``oadev``) is fitted, by non-negative
 weighted least squares on the Allan *variance*, with the three-term model of IEEE Std 952
@@ -86,7 +86,9 @@ class AxisNoise:
         """The fitted Allan deviation at ``taus`` [s] (with K = 0 when it is only a bound)."""
         k = 0.0 if self.random_walk_is_bound else self.random_walk
         taus = np.asarray(taus, float)
-        return np.sqrt(self.white**2 / taus + FLICKER_CONST * self.bias_instability**2 + k**2 * taus / 3)
+        return np.sqrt(
+            self.white**2 / taus + FLICKER_CONST * self.bias_instability**2 + k**2 * taus / 3
+        )
 
 
 @dataclass(frozen=True)
@@ -131,15 +133,18 @@ class NoiseCalibration:
 
     def kalibr(self) -> dict[str, float]:
         """The four Kalibr ``imu.yaml`` noise entries plus the sample rate."""
-        return {"accelerometer_noise_density": self.accelerometer_noise_density,
-                "accelerometer_random_walk": self.accelerometer_random_walk,
-                "gyroscope_noise_density": self.gyroscope_noise_density,
-                "gyroscope_random_walk": self.gyroscope_random_walk,
-                "update_rate": self.rate_hz}
+        return {
+            "accelerometer_noise_density": self.accelerometer_noise_density,
+            "accelerometer_random_walk": self.accelerometer_random_walk,
+            "gyroscope_noise_density": self.gyroscope_noise_density,
+            "gyroscope_random_walk": self.gyroscope_random_walk,
+            "update_rate": self.rate_hz,
+        }
 
 
-def allan_deviation(x: FloatArray, rate_hz: float, *, per_decade: int = 10,
-                    max_tau_fraction: float = 0.1) -> AllanCurve:
+def allan_deviation(
+    x: FloatArray, rate_hz: float, *, per_decade: int = 10, max_tau_fraction: float = 0.1
+) -> AllanCurve:
     """Overlapping Allan deviation of a rate signal (allantools ``oadev``, frequency data).
 
     Args:
@@ -155,11 +160,20 @@ def allan_deviation(x: FloatArray, rate_hz: float, *, per_decade: int = 10,
 
     x = np.asarray(x, float)
     if len(x) < 100:
-        raise CalibrationError(f"the static record has {len(x)} samples; Allan analysis needs many more")
+        raise CalibrationError(
+            f"the static record has {len(x)} samples; Allan analysis needs many more"
+        )
     T = len(x) / rate_hz
     tau0 = 1.0 / rate_hz
-    m = np.unique(np.round(np.logspace(0, math.log10(max(T * max_tau_fraction / tau0, 2.0)),
-                                       int(per_decade * math.log10(max(T * max_tau_fraction / tau0, 10.0))) + 1)))
+    m = np.unique(
+        np.round(
+            np.logspace(
+                0,
+                math.log10(max(T * max_tau_fraction / tau0, 2.0)),
+                int(per_decade * math.log10(max(T * max_tau_fraction / tau0, 10.0))) + 1,
+            )
+        )
+    )
     taus, adev, _, _ = allantools.oadev(x - x.mean(), rate=rate_hz, data_type="freq", taus=m * tau0)
     taus = np.asarray(taus, float)
     return AllanCurve(taus=taus, adev=np.asarray(adev, float), n_clusters=T / taus)
@@ -193,12 +207,22 @@ def fit_noise_model(curve: AllanCurve) -> AxisNoise:
     # K counts as measured when its term explains >= half of the variance at the longest tau
     shown = k2 * tau[-1] / 3.0 >= 0.5 * avar[-1]
     k = math.sqrt(k2) if shown else math.sqrt(3.0 * avar[-1] / tau[-1])
-    return AxisNoise(white=white, bias_instability=bi, random_walk=k, random_walk_is_bound=not shown,
-                     white_sigma=sig_n, bias_instability_sigma=sig_b)
+    return AxisNoise(
+        white=white,
+        bias_instability=bi,
+        random_walk=k,
+        random_walk_is_bound=not shown,
+        white_sigma=sig_n,
+        bias_instability_sigma=sig_b,
+    )
 
 
-def calibrate_noise(flight: Flight, *, per_decade: int = 10, max_tau_fraction: float = 0.1,
-                    ) -> NoiseCalibration:
+def calibrate_noise(
+    flight: Flight,
+    *,
+    per_decade: int = 10,
+    max_tau_fraction: float = 0.1,
+) -> NoiseCalibration:
     """Noise densities, bias instabilities and random walks of all six IMU axes.
 
     Args:
@@ -217,26 +241,40 @@ def calibrate_noise(flight: Flight, *, per_decade: int = 10, max_tau_fraction: f
     dt = np.diff(t)
     rate = round(1.0 / float(np.median(dt)), 6)
     if np.max(np.abs(dt - 1.0 / rate)) > 0.2 / rate:
-        raise CalibrationError(f"{flight.meta.get('source', 'the record')}: IMU sampling is irregular "
-                               f"(intervals {dt.min():.4g}-{dt.max():.4g} s); Allan analysis needs a "
-                               f"uniformly sampled record without gaps")
+        raise CalibrationError(
+            f"{flight.meta.get('source', 'the record')}: IMU sampling is irregular "
+            f"(intervals {dt.min():.4g}-{dt.max():.4g} s); Allan analysis needs a "
+            f"uniformly sampled record without gaps"
+        )
     duration = float(t[-1] - t[0])
-    curves = {c: allan_deviation(imu[c].to_numpy(float), rate, per_decade=per_decade,
-                                 max_tau_fraction=max_tau_fraction)
-              for c in ("ax", "ay", "az", "wx", "wy", "wz")}
+    curves = {
+        c: allan_deviation(
+            imu[c].to_numpy(float), rate, per_decade=per_decade, max_tau_fraction=max_tau_fraction
+        )
+        for c in ("ax", "ay", "az", "wx", "wy", "wz")
+    }
     fits = {c: fit_noise_model(v) for c, v in curves.items()}
     for c, f in fits.items():
         if f.random_walk_is_bound:
-            logger.info("%s: the record (%.0f s) is too short to show the random walk; %.3g is an upper "
-                        "bound", c, duration, f.random_walk)
-    return NoiseCalibration(accel=(fits["ax"], fits["ay"], fits["az"]), gyro=(fits["wx"], fits["wy"], fits["wz"]),
-                            accel_curves=(curves["ax"], curves["ay"], curves["az"]),
-                            gyro_curves=(curves["wx"], curves["wy"], curves["wz"]),
-                            rate_hz=rate, duration_s=duration)
+            logger.info(
+                "%s: the record (%.0f s) is too short to show the random walk; %.3g is an upper "
+                "bound",
+                c,
+                duration,
+                f.random_walk,
+            )
+    return NoiseCalibration(
+        accel=(fits["ax"], fits["ay"], fits["az"]),
+        gyro=(fits["wx"], fits["wy"], fits["wz"]),
+        accel_curves=(curves["ax"], curves["ay"], curves["az"]),
+        gyro_curves=(curves["wx"], curves["wy"], curves["wz"]),
+        rate_hz=rate,
+        duration_s=duration,
+    )
 
 
 def plot_allan(cal: NoiseCalibration, path: str | Path) -> Path:
-    """Log-log plot of the six Allan curves with their fitted models, written atomically (PNG/PDF/SVG).
+    """Write a log-log plot of the six Allan curves and fitted models atomically (PNG/PDF/SVG).
 
     matplotlib is imported here only (Agg backend), so the rest of fgnav does not need it.
     """
@@ -250,10 +288,13 @@ def plot_allan(cal: NoiseCalibration, path: str | Path) -> Path:
     path = Path(path)
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
     for ax, curves, fits, unit, title in (
-            (axes[0], cal.gyro_curves, cal.gyro, "rad/s", "gyroscope"),
-            (axes[1], cal.accel_curves, cal.accel, "m/s²", "accelerometer")):
+        (axes[0], cal.gyro_curves, cal.gyro, "rad/s", "gyroscope"),
+        (axes[1], cal.accel_curves, cal.accel, "m/s²", "accelerometer"),
+    ):
         for c, f, lab in zip(curves, fits, "xyz", strict=True):
-            line, = ax.loglog(c.taus, c.adev, label=f"{lab}: N={f.white:.3g}, B={f.bias_instability:.3g}")
+            (line,) = ax.loglog(
+                c.taus, c.adev, label=f"{lab}: N={f.white:.3g}, B={f.bias_instability:.3g}"
+            )
             ax.loglog(c.taus, f.model_adev(c.taus), "--", color=line.get_color(), lw=0.8)
         ax.set_xlabel("τ [s]")
         ax.set_ylabel(f"Allan deviation [{unit}]")

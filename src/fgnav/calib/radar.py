@@ -68,7 +68,9 @@ def predict_aer(enu_p_target: Array3, enu_p_radar: Vec3, enu_R_radar: Mat3) -> A
     """True (range [m], azimuth [rad], elevation [rad]) (N, 3) of ENU targets (N, 3)."""
     d = (np.asarray(enu_p_target, float) - enu_p_radar) @ enu_R_radar
     rho = np.linalg.norm(d, axis=1)
-    return np.column_stack([rho, np.arctan2(d[:, 0], d[:, 1]), np.arctan2(d[:, 2], np.hypot(d[:, 0], d[:, 1]))])
+    return np.column_stack(
+        [rho, np.arctan2(d[:, 0], d[:, 1]), np.arctan2(d[:, 2], np.hypot(d[:, 0], d[:, 1]))]
+    )
 
 
 def aer2radar(aer: Array3) -> Array3:
@@ -134,7 +136,9 @@ def read_radar_track(path: str | Path, *, station: str | None = None) -> RadarTr
         try:
             df = pd.read_csv(path, comment="#", skipinitialspace=True)
         except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as err:
-            raise CalibrationError(f"{path}: not a readable CSV file ({str(err).splitlines()[0]})") from err
+            raise CalibrationError(
+                f"{path}: not a readable CSV file ({str(err).splitlines()[0]})"
+            ) from err
     else:
         from fgnav.io.flight import load_flight
 
@@ -147,7 +151,9 @@ def read_radar_track(path: str | Path, *, station: str | None = None) -> RadarTr
         df = flight.radar
     missing = [c for c in TRACK_COLUMNS if c not in df.columns]
     if missing:
-        raise CalibrationError(f"{path}: missing column(s) {missing}; expected {list(TRACK_COLUMNS)}")
+        raise CalibrationError(
+            f"{path}: missing column(s) {missing}; expected {list(TRACK_COLUMNS)}"
+        )
     if station is not None:
         if "station" not in df.columns:
             raise CalibrationError(f"{path}: no 'station' column to select station {station!r}")
@@ -159,10 +165,14 @@ def read_radar_track(path: str | Path, *, station: str | None = None) -> RadarTr
         v = pd.to_numeric(df[c], errors="coerce").to_numpy(float)
         bad = np.flatnonzero(~np.isfinite(v))
         if len(bad):
-            raise CalibrationError(f"{path}: row {bad[0] + 2} column {c!r}: expected a finite number")
+            raise CalibrationError(
+                f"{path}: row {bad[0] + 2} column {c!r}: expected a finite number"
+            )
         arr[c] = v
     order = np.argsort(arr["t"], kind="stable")
-    return RadarTrack(arr["t"][order], arr["range"][order], arr["azimuth"][order], arr["elevation"][order])
+    return RadarTrack(
+        arr["t"][order], arr["range"][order], arr["azimuth"][order], arr["elevation"][order]
+    )
 
 
 def _kabsch(src: Array3, dst: Array3) -> tuple[Mat3, Vec3]:
@@ -185,10 +195,17 @@ def _sigma_fit(absr: FloatArray, rho: FloatArray, degree: int) -> FloatArray:
     return out
 
 
-def calibrate_radar(track: RadarTrack, reference: Trajectory, *,
-                    body_p_target: Vec3 | None = None, known_yaw: float | None = None,
-                    loss: LossKind = LossKind.CAUCHY, outlier_threshold: float = 4.0,
-                    sigma_degree: int = 1, iterations: int = 4) -> RadarCalibration:
+def calibrate_radar(
+    track: RadarTrack,
+    reference: Trajectory,
+    *,
+    body_p_target: Vec3 | None = None,
+    known_yaw: float | None = None,
+    loss: LossKind = LossKind.CAUCHY,
+    outlier_threshold: float = 4.0,
+    sigma_degree: int = 1,
+    iterations: int = 4,
+) -> RadarCalibration:
     """Estimate radar extrinsics, channel errors and the eq. 6 covariance model.
 
     Args:
@@ -211,15 +228,21 @@ def calibrate_radar(track: RadarTrack, reference: Trajectory, *,
     t_ref = reference.t_s
     inside = (track.t_s >= t_ref[0]) & (track.t_s <= t_ref[-1])
     if inside.sum() < 20:
-        raise CalibrationError(f"{int(inside.sum())} radar samples fall inside the reference trajectory "
-                               f"({t_ref[0]:.1f}-{t_ref[-1]:.1f} s); at least 20 are needed")
+        raise CalibrationError(
+            f"{int(inside.sum())} radar samples fall inside the reference trajectory "
+            f"({t_ref[0]:.1f}-{t_ref[-1]:.1f} s); at least 20 are needed"
+        )
     if (~inside).any():
-        logger.info("radar: %d samples outside the reference time span are ignored", int((~inside).sum()))
+        logger.info(
+            "radar: %d samples outside the reference time span are ignored", int((~inside).sum())
+        )
     t = track.t_s[inside]
     raw = np.column_stack([track.range, track.azimuth, track.elevation])[inside]
     x_ref = np.column_stack([np.interp(t, t_ref, reference.enu_p[:, k]) for k in range(3)])
     if body_p_target is not None and np.any(body_p_target):
-        rpy = np.column_stack([np.interp(t, t_ref, np.unwrap(reference.rpy[:, k])) for k in range(3)])
+        rpy = np.column_stack(
+            [np.interp(t, t_ref, np.unwrap(reference.rpy[:, k])) for k in range(3)]
+        )
         from fgnav.frames import rpy2matrices
 
         x_ref = x_ref + rpy2matrices(rpy) @ np.asarray(body_p_target, float)
@@ -237,15 +260,20 @@ def calibrate_radar(track: RadarTrack, reference: Trajectory, *,
     x = np.r_[p0, rpy0[0], rpy0[1], 0.0 if est_az else rpy0[2], 1.0, 0.0, 0.0]
 
     def unpack(x: FloatArray) -> tuple[Vec3, Mat3, float, float, float, float]:
-        yaw = known_yaw if est_az else x[5]
-        b_az = x[5] if est_az else 0.0
+        yaw = float(x[5]) if known_yaw is None else known_yaw
+        b_az = 0.0 if known_yaw is None else float(x[5])
         return x[:3], rpy2matrix(x[3], x[4], yaw), x[6], x[7], b_az, x[8]
 
     def resid(x: FloatArray) -> Array3:
         p, R, s_r, b_r, b_az, b_el = unpack(x)
         true = predict_aer(x_ref, p, R)
-        return np.column_stack([s_r * raw[:, 0] + b_r - true[:, 0], wrap_angle(raw[:, 1] + b_az - true[:, 1]),
-                                raw[:, 2] + b_el - true[:, 2]])
+        return np.column_stack(
+            [
+                s_r * raw[:, 0] + b_r - true[:, 0],
+                wrap_angle(raw[:, 1] + b_az - true[:, 1]),
+                raw[:, 2] + b_el - true[:, 2],
+            ]
+        )
 
     rho = np.linalg.norm(x_ref - p0, axis=1)
     r0 = resid(x)
@@ -258,10 +286,20 @@ def calibrate_radar(track: RadarTrack, reference: Trajectory, *,
         S = np.column_stack([sig[k, 0] + sig[k, 1] * rho + sig[k, 2] * rho**2 for k in range(3)])
 
         def fun(x: FloatArray, m: FloatArray = m, S: FloatArray = S) -> FloatArray:
-            return (resid(x)[m] / S[m]).ravel()
+            out: FloatArray = (resid(x)[m] / S[m]).ravel()
+            return out
 
-        sol = least_squares(fun, x, loss="linear" if final or loss is LossKind.NONE else loss.value, f_scale=1.0, x_scale=xs,
-                            xtol=1e-13, ftol=1e-13, gtol=1e-13, max_nfev=300)
+        sol = least_squares(
+            fun,
+            x,
+            loss="linear" if final or loss is LossKind.NONE else loss.value,
+            f_scale=1.0,
+            x_scale=xs,
+            xtol=1e-13,
+            ftol=1e-13,
+            gtol=1e-13,
+            max_nfev=300,
+        )
         x = sol.x
         p = unpack(x)[0]
         rho = np.linalg.norm(x_ref - p, axis=1)
@@ -269,8 +307,11 @@ def calibrate_radar(track: RadarTrack, reference: Trajectory, *,
         whit = r / S
         if final:
             break
-        inl = np.all(np.abs(whit) < outlier_threshold, axis=1) if it else \
-            np.all(np.abs(whit) < 3 * outlier_threshold, axis=1)
+        inl = (
+            np.all(np.abs(whit) < outlier_threshold, axis=1)
+            if it
+            else np.all(np.abs(whit) < 3 * outlier_threshold, axis=1)
+        )
         sig = np.array([_sigma_fit(np.abs(r[inl, k]), rho[inl], sigma_degree) for k in range(3)])
         logger.debug("radar pass %d: %d/%d inliers", it, inl.sum(), n)
     n_in = int(inl.sum())
@@ -286,8 +327,23 @@ def calibrate_radar(track: RadarTrack, reference: Trajectory, *,
     if n - n_in:
         logger.info("radar: %d of %d samples flagged as outliers", n - n_in, n)
     return RadarCalibration(
-        enu_p_radar=p, sigma_p=sd[:3], rpy=rpy, sigma_rpy=sig_rpy, range_scale=float(s_r), range_bias=float(b_r),
-        azimuth_bias=float(b_az), elevation_bias=float(b_el), sigma_range_scale=float(sd[6]),
-        sigma_range_bias=float(sd[7]), sigma_azimuth_bias=float(sd[5]) if est_az else 0.0,
-        sigma_elevation_bias=float(sd[8]), azimuth_bias_estimated=est_az, sigma_poly=sig,
-        outliers=~inl, residuals=r, whitened=whit, ranges=rho, chi2=chi2)
+        enu_p_radar=p,
+        sigma_p=sd[:3],
+        rpy=rpy,
+        sigma_rpy=sig_rpy,
+        range_scale=float(s_r),
+        range_bias=float(b_r),
+        azimuth_bias=float(b_az),
+        elevation_bias=float(b_el),
+        sigma_range_scale=float(sd[6]),
+        sigma_range_bias=float(sd[7]),
+        sigma_azimuth_bias=float(sd[5]) if est_az else 0.0,
+        sigma_elevation_bias=float(sd[8]),
+        azimuth_bias_estimated=est_az,
+        sigma_poly=sig,
+        outliers=~inl,
+        residuals=r,
+        whitened=whit,
+        ranges=rho,
+        chi2=chi2,
+    )

@@ -67,30 +67,54 @@ def apply_imu_intrinsics(rig: Rig, cal: ImuCalibration, *, source: str = "") -> 
     if cal.gyro is not None and cal.gyro_sigma is not None:
         changes.update(gyro=cal.gyro, gyro_bias_sigma=max(cal.gyro_sigma.bias))
     new_imu = dataclasses.replace(imu, **changes)
-    note = {"source": source, "orientation": cal.orientation.value, "gravity_m_s2": cal.gravity,
-            "latitude_deg": cal.latitude_deg, "segments": len(cal.segments),
-            "accelerometer_sigma": {"misalignment": cal.accel_sigma.misalignment, "scale": cal.accel_sigma.scale,
-                                    "bias_m_s2": cal.accel_sigma.bias},
-            "accelerometer_chi2": cal.accel_chi2}
+    note: dict[str, Any] = {
+        "source": source,
+        "orientation": cal.orientation.value,
+        "gravity_m_s2": cal.gravity,
+        "latitude_deg": cal.latitude_deg,
+        "segments": len(cal.segments),
+        "accelerometer_sigma": {
+            "misalignment": cal.accel_sigma.misalignment,
+            "scale": cal.accel_sigma.scale,
+            "bias_m_s2": cal.accel_sigma.bias,
+        },
+        "accelerometer_chi2": cal.accel_chi2,
+    }
     if cal.gyro_sigma is not None:
-        note["gyroscope_sigma"] = {"misalignment": cal.gyro_sigma.misalignment, "scale": cal.gyro_sigma.scale,
-                                   "bias_deg_s": [b / DEG for b in cal.gyro_sigma.bias]}
+        note["gyroscope_sigma"] = {
+            "misalignment": cal.gyro_sigma.misalignment,
+            "scale": cal.gyro_sigma.scale,
+            "bias_deg_s": tuple(b / DEG for b in cal.gyro_sigma.bias),
+        }
         note["gyroscope_chi2"] = cal.gyro_chi2
     return dataclasses.replace(rig, imu=new_imu, calibration=_notes(rig, "imu_intrinsics", note))
 
 
 def apply_noise(rig: Rig, cal: NoiseCalibration, *, source: str = "") -> Rig:
     """Set the four Kalibr-named noise fields of the IMU section from an Allan analysis."""
-    new_imu = dataclasses.replace(rig.imu, accelerometer_noise_density=cal.accelerometer_noise_density,
-                                  accelerometer_random_walk=cal.accelerometer_random_walk,
-                                  gyroscope_noise_density=cal.gyroscope_noise_density,
-                                  gyroscope_random_walk=cal.gyroscope_random_walk)
-    note = {"source": source, "duration_s": cal.duration_s, "rate_hz": cal.rate_hz,
-            "accelerometer_bias_instability_m_s2": [a.bias_instability for a in cal.accel],
-            "gyroscope_bias_instability_rad_s": [a.bias_instability for a in cal.gyro],
-            "random_walk_is_upper_bound": {"accelerometer": any(a.random_walk_is_bound for a in cal.accel),
-                                           "gyroscope": any(a.random_walk_is_bound for a in cal.gyro)}}
+    new_imu = dataclasses.replace(
+        rig.imu,
+        accelerometer_noise_density=cal.accelerometer_noise_density,
+        accelerometer_random_walk=cal.accelerometer_random_walk,
+        gyroscope_noise_density=cal.gyroscope_noise_density,
+        gyroscope_random_walk=cal.gyroscope_random_walk,
+    )
+    note = {
+        "source": source,
+        "duration_s": cal.duration_s,
+        "rate_hz": cal.rate_hz,
+        "accelerometer_bias_instability_m_s2": [a.bias_instability for a in cal.accel],
+        "gyroscope_bias_instability_rad_s": [a.bias_instability for a in cal.gyro],
+        "random_walk_is_upper_bound": {
+            "accelerometer": any(a.random_walk_is_bound for a in cal.accel),
+            "gyroscope": any(a.random_walk_is_bound for a in cal.gyro),
+        },
+    }
     return dataclasses.replace(rig, imu=new_imu, calibration=_notes(rig, "imu_noise", note))
+
+
+def _t3(v: Any) -> tuple[float, float, float]:
+    return (float(v[0]), float(v[1]), float(v[2]))
 
 
 def _replace_station(rig: Rig, station: Station) -> tuple[Station, ...]:
@@ -111,15 +135,27 @@ def apply_laser(rig: Rig, cal: LaserCalibration, station_id: str, *, source: str
         raise RigError(f"station {station_id!r} is a {st.kind.value} station, not a laser")
     p = cal.params
     new = dataclasses.replace(
-        st, range=Channel(p.k_s, p.b_s, cal.range_sigma_poly),
+        st,
+        range=Channel(p.k_s, p.b_s, cal.range_sigma_poly),
         azimuth=Channel(p.k_az, p.b_az, (cal.sigma_az, 0.0, 0.0)),
-        elevation=Channel(p.k_el, p.b_el, (cal.sigma_el, 0.0, 0.0)))
-    note = {"source": source, "station": station_id, "u0_px": p.u0_px, "geometry": laser_geometry_dict(cal.geometry),
-            "sigma_u_px": cal.sigma_u_px, "sigma_0_m": cal.sigma_0,
-            "sigma": dataclasses.asdict(cal.sigma), "samples": cal.n_samples,
-            "outliers": int(np.sum(cal.outliers))}
-    return dataclasses.replace(rig, stations=_replace_station(rig, new),
-                               calibration=_notes(rig, f"laser_{station_id}", note))
+        elevation=Channel(p.k_el, p.b_el, (cal.sigma_el, 0.0, 0.0)),
+    )
+    note = {
+        "source": source,
+        "station": station_id,
+        "u0_px": p.u0_px,
+        "geometry": laser_geometry_dict(cal.geometry),
+        "sigma_u_px": cal.sigma_u_px,
+        "sigma_0_m": cal.sigma_0,
+        "sigma": dataclasses.asdict(cal.sigma),
+        "samples": cal.n_samples,
+        "outliers": int(np.sum(cal.outliers)),
+    }
+    return dataclasses.replace(
+        rig,
+        stations=_replace_station(rig, new),
+        calibration=_notes(rig, f"laser_{station_id}", note),
+    )
 
 
 def apply_radar(rig: Rig, cal: RadarCalibration, station_id: str, *, source: str = "") -> Rig:
@@ -134,18 +170,32 @@ def apply_radar(rig: Rig, cal: RadarCalibration, station_id: str, *, source: str
     base = old or Station(id=station_id, kind=StationKind.RADAR)
     sp = cal.sigma_poly
     new = dataclasses.replace(
-        base, position_enu=tuple(float(v) for v in cal.enu_p_radar), position_geodetic=None,
+        base,
+        position_enu=_t3(cal.enu_p_radar),
+        position_geodetic=None,
         enu_R_station=tuple(tuple(float(x) for x in row) for row in cal.enu_R_radar),
-        range=Channel(cal.range_scale, cal.range_bias, tuple(float(v) for v in sp[0])),
-        azimuth=Channel(1.0, cal.azimuth_bias, tuple(float(v) for v in sp[1])),
-        elevation=Channel(1.0, cal.elevation_bias, tuple(float(v) for v in sp[2])))
-    note = {"source": source, "station": station_id, "sigma_position_m": cal.sigma_p,
-            "sigma_rpy_deg": cal.sigma_rpy / DEG, "azimuth_bias_estimated": cal.azimuth_bias_estimated,
-            "sigma_range_scale": cal.sigma_range_scale, "sigma_range_bias_m": cal.sigma_range_bias,
-            "sigma_elevation_bias_deg": cal.sigma_elevation_bias / DEG, "chi2": cal.chi2,
-            "outliers": int(np.sum(cal.outliers)), "samples": len(cal.outliers)}
-    return dataclasses.replace(rig, stations=_replace_station(rig, new),
-                               calibration=_notes(rig, f"radar_{station_id}", note))
+        range=Channel(cal.range_scale, cal.range_bias, _t3(sp[0])),
+        azimuth=Channel(1.0, cal.azimuth_bias, _t3(sp[1])),
+        elevation=Channel(1.0, cal.elevation_bias, _t3(sp[2])),
+    )
+    note = {
+        "source": source,
+        "station": station_id,
+        "sigma_position_m": cal.sigma_p,
+        "sigma_rpy_deg": cal.sigma_rpy / DEG,
+        "azimuth_bias_estimated": cal.azimuth_bias_estimated,
+        "sigma_range_scale": cal.sigma_range_scale,
+        "sigma_range_bias_m": cal.sigma_range_bias,
+        "sigma_elevation_bias_deg": cal.sigma_elevation_bias / DEG,
+        "chi2": cal.chi2,
+        "outliers": int(np.sum(cal.outliers)),
+        "samples": len(cal.outliers),
+    }
+    return dataclasses.replace(
+        rig,
+        stations=_replace_station(rig, new),
+        calibration=_notes(rig, f"radar_{station_id}", note),
+    )
 
 
 @dataclass(frozen=True)
@@ -163,8 +213,10 @@ class RigUpdate:
     rig: Rig
 
 
-def update_rig_file(path: str | Path, update: Callable[[Rig], Rig], *, backup: bool = True) -> RigUpdate:
-    """Load ``path`` (defaults if missing), apply ``update``, back up the old file, write atomically.
+def update_rig_file(
+    path: str | Path, update: Callable[[Rig], Rig], *, backup: bool = True
+) -> RigUpdate:
+    """Load ``path`` (defaults if missing), apply ``update``, keep a backup, write atomically.
 
     Raises:
         RigError: if the existing file is invalid (it is left untouched).

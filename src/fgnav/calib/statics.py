@@ -93,14 +93,16 @@ class StaticSegment:
 
     @property
     def face(self) -> str | None:
-        """The face that is up (``"+Z"`` ...), or None when no axis is within ~35 deg of vertical."""
+        """The face that is up (``"+Z"`` ...), or None when no axis is within ~35 deg of up."""
         return face_of(self.accel_mean)
 
     def describe(self) -> str:
         """One line such as ``+Z up: 20.3 s still, accel std 0.004 m/s^2``."""
-        return (f"{self.face or 'tilted'} up: {self.duration_s:.1f} s still, accel std "
-                f"{float(np.max(self.accel_std)):.3g} m/s², gyro std "
-                f"{float(np.degrees(np.max(self.gyro_std))):.3g} °/s")
+        return (
+            f"{self.face or 'tilted'} up: {self.duration_s:.1f} s still, accel std "
+            f"{float(np.max(self.accel_std)):.3g} m/s², gyro std "
+            f"{float(np.degrees(np.max(self.gyro_std))):.3g} °/s"
+        )
 
 
 def face_of(accel_mean: Vec3) -> str | None:
@@ -133,14 +135,19 @@ def face_vector(face: str) -> Vec3:
 
 
 def _moving_std(x: FloatArray, w: int) -> tuple[FloatArray, FloatArray]:
-    """Centred moving standard deviation and mean of each column of ``x`` (N, k) over ``w`` samples."""
+    """Centred moving std and mean of each column of ``x`` (N, k) over ``w`` samples."""
     df = pd.DataFrame(x - np.median(x, axis=0))
     roll = df.rolling(w, center=True, min_periods=max(2, w // 2))
     return roll.std(ddof=0).to_numpy(), roll.mean().to_numpy() + np.median(x, axis=0)
 
 
-def detect_static_segments(t_s: FloatArray, accel: FloatArray, gyro: FloatArray, *,
-                           config: StaticDetectionConfig | None = None) -> list[StaticSegment]:
+def detect_static_segments(
+    t_s: FloatArray,
+    accel: FloatArray,
+    gyro: FloatArray,
+    *,
+    config: StaticDetectionConfig | None = None,
+) -> list[StaticSegment]:
     """Find the still intervals of an IMU record.
 
     Args:
@@ -160,25 +167,35 @@ def detect_static_segments(t_s: FloatArray, accel: FloatArray, gyro: FloatArray,
     accel = np.asarray(accel, float)
     gyro = np.asarray(gyro, float)
     if len(t_s) < 3:
-        raise CalibrationError(f"the IMU record has {len(t_s)} samples; too short to find still segments")
+        raise CalibrationError(
+            f"the IMU record has {len(t_s)} samples; too short to find still segments"
+        )
     dt = float(np.median(np.diff(t_s)))
     w = max(3, int(round(cfg.window_s / dt)))
     if w > len(t_s):
-        raise CalibrationError(f"the IMU record lasts {t_s[-1] - t_s[0]:.2f} s, shorter than the "
-                               f"{cfg.window_s} s detection window")
+        raise CalibrationError(
+            f"the IMU record lasts {t_s[-1] - t_s[0]:.2f} s, shorter than the "
+            f"{cfg.window_s} s detection window"
+        )
     g_std, g_mean = _moving_std(gyro, w)
     a_std, _ = _moving_std(accel, w)
     g_lvl = g_std.max(axis=1)
     a_lvl = a_std.max(axis=1)
     thr_g = cfg.gyro_std_threshold
     if thr_g is None:
-        thr_g = min(max(cfg.factor * float(np.percentile(g_lvl, 10)), cfg.gyro_std_floor), cfg.gyro_std_cap)
+        thr_g = min(
+            max(cfg.factor * float(np.percentile(g_lvl, 10)), cfg.gyro_std_floor), cfg.gyro_std_cap
+        )
     thr_a = cfg.accel_std_threshold
     if thr_a is None:
         thr_a = max(cfg.factor * float(np.percentile(a_lvl, 10)), cfg.accel_std_floor)
     still = (g_lvl < thr_g) & (a_lvl < thr_a) & (np.linalg.norm(g_mean, axis=1) < cfg.max_rate)
-    logger.debug("static detection: window %d samples, gyro threshold %.3g rad/s, accel %.3g m/s^2",
-                 w, thr_g, thr_a)
+    logger.debug(
+        "static detection: window %d samples, gyro threshold %.3g rad/s, accel %.3g m/s^2",
+        w,
+        thr_g,
+        thr_a,
+    )
     edges = np.flatnonzero(np.diff(np.concatenate([[0], still.astype(np.int8), [0]])))
     m = int(round(cfg.margin_s / dt))
     segments = []
@@ -190,18 +207,29 @@ def detect_static_segments(t_s: FloatArray, accel: FloatArray, gyro: FloatArray,
     return segments
 
 
-def segment_from_slice(t_s: FloatArray, accel: FloatArray, gyro: FloatArray, i_start: int,
-                       i_stop: int) -> StaticSegment:
+def segment_from_slice(
+    t_s: FloatArray, accel: FloatArray, gyro: FloatArray, i_start: int, i_stop: int
+) -> StaticSegment:
     """Statistics of the samples ``[i_start, i_stop)`` as a :class:`StaticSegment`."""
     sl = slice(i_start, i_stop)
-    return StaticSegment(i_start=i_start, i_stop=i_stop, t_start_s=float(t_s[i_start]),
-                         t_end_s=float(t_s[i_stop - 1]), accel_mean=accel[sl].mean(axis=0),
-                         accel_std=accel[sl].std(axis=0, ddof=1), gyro_mean=gyro[sl].mean(axis=0),
-                         gyro_std=gyro[sl].std(axis=0, ddof=1))
+    return StaticSegment(
+        i_start=i_start,
+        i_stop=i_stop,
+        t_start_s=float(t_s[i_start]),
+        t_end_s=float(t_s[i_stop - 1]),
+        accel_mean=accel[sl].mean(axis=0),
+        accel_std=accel[sl].std(axis=0, ddof=1),
+        gyro_mean=gyro[sl].mean(axis=0),
+        gyro_std=gyro[sl].std(axis=0, ddof=1),
+    )
 
 
-def find_face_segment(segments: list[StaticSegment], face: str, *, after_t_s: float = -math.inf,
-                      ) -> StaticSegment | None:
+def find_face_segment(
+    segments: list[StaticSegment],
+    face: str,
+    *,
+    after_t_s: float = -math.inf,
+) -> StaticSegment | None:
     """The last detected segment with ``face`` up that starts after ``after_t_s``, or None.
 
     The last one is taken so that a face the user redid while recording replaces the bad try.
@@ -210,8 +238,9 @@ def find_face_segment(segments: list[StaticSegment], face: str, *, after_t_s: fl
     return hits[-1] if hits else None
 
 
-def assess_segment(segment: StaticSegment | None, face: str, *, min_duration_s: float,
-                   max_accel_std: float) -> list[str]:
+def assess_segment(
+    segment: StaticSegment | None, face: str, *, min_duration_s: float, max_accel_std: float
+) -> list[str]:
     """Problems of a face's static segment (an empty list means it is good).
 
     Args:
@@ -228,6 +257,8 @@ def assess_segment(segment: StaticSegment | None, face: str, *, min_duration_s: 
     if segment.duration_s < min_duration_s:
         problems.append(f"only {segment.duration_s:.1f} s still (need {min_duration_s:.0f} s)")
     if float(np.max(segment.accel_std)) > max_accel_std:
-        problems.append(f"accel std {float(np.max(segment.accel_std)):.3g} m/s² > {max_accel_std:g} "
-                        f"(vibration or handling)")
+        problems.append(
+            f"accel std {float(np.max(segment.accel_std)):.3g} m/s² > {max_accel_std:g} "
+            f"(vibration or handling)"
+        )
     return problems

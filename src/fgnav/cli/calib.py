@@ -18,7 +18,7 @@ from fgnav.rig import LossKind
 
 if TYPE_CHECKING:
     from fgnav.calib.rig_update import RigUpdate
-    from fgnav.calib.statics import StaticSegment
+    from fgnav.calib.statics import StaticDetectionConfig, StaticSegment
     from fgnav.rig import Rig
 
 _LOSSES = tuple(k.value for k in LossKind)
@@ -30,7 +30,9 @@ def calib() -> None:
     """Calibrate the sensors and write the results into a rig file."""
 
 
-def _site(rig_path: Path | None, latitude_deg: float | None, height_m: float | None) -> tuple[float, float]:
+def _site(
+    rig_path: Path | None, latitude_deg: float | None, height_m: float | None
+) -> tuple[float, float]:
     from fgnav.errors import CalibrationError
     from fgnav.rig import load_rig
 
@@ -39,8 +41,10 @@ def _site(rig_path: Path | None, latitude_deg: float | None, height_m: float | N
         origin = load_rig(rig_path).origin
     if latitude_deg is None:
         if origin is None:
-            raise CalibrationError("the site latitude is needed (gravity, Earth rate): give --latitude-deg "
-                                   "or a --rig with an origin")
+            raise CalibrationError(
+                "the site latitude is needed (gravity, Earth rate): give --latitude-deg "
+                "or a --rig with an origin"
+            )
         latitude_deg = origin[0]
     if height_m is None:
         height_m = origin[2] if origin is not None else 0.0
@@ -62,28 +66,64 @@ def _write(rig_path: Path | None, update: object, yes: bool) -> RigUpdate | None
 
 
 def _segments_table(segs: list[StaticSegment]) -> str:
-    return "\n".join(f"  {i + 1:2d}. {s.t_start_s:8.1f}-{s.t_end_s:8.1f} s  {s.describe()}"
-                     for i, s in enumerate(segs))
+    return "\n".join(
+        f"  {i + 1:2d}. {s.t_start_s:8.1f}-{s.t_end_s:8.1f} s  {s.describe()}"
+        for i, s in enumerate(segs)
+    )
 
 
 @calib.command()
 @click.argument("log", type=click.Path(exists=True, path_type=Path))
-@click.option("--rig", "rig_path", type=click.Path(dir_okay=False, path_type=Path),
-              help="Rig file to update (created if missing); its origin gives the latitude.")
+@click.option(
+    "--rig",
+    "rig_path",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Rig file to update (created if missing); its origin gives the latitude.",
+)
 @click.option("--latitude-deg", type=float, help="Site latitude [deg] (default: the rig origin).")
 @click.option("--height-m", type=float, help="Site height [m] (default: the rig origin, else 0).")
-@click.option("--gravity-m-s2", type=float, help="Gravity magnitude overriding normal gravity [m/s²].")
-@click.option("--orientation", type=click.Choice(["known", "unknown"]), default="known", show_default=True,
-              help="known: one axis up per static (six faces); unknown: arbitrary poses (>= 10).")
-@click.option("--min-still-s", type=float, default=10.0, show_default=True, help="Shortest static segment [s].")
-@click.option("--max-accel-std-m-s2", type=float, default=1.5, show_default=True,
-              help="Wizard: largest acceptable accelerometer std of a face [m/s²].")
+@click.option(
+    "--gravity-m-s2", type=float, help="Gravity magnitude overriding normal gravity [m/s²]."
+)
+@click.option(
+    "--orientation",
+    type=click.Choice(["known", "unknown"]),
+    default="known",
+    show_default=True,
+    help="known: one axis up per static (six faces); unknown: arbitrary poses (>= 10).",
+)
+@click.option(
+    "--min-still-s",
+    type=float,
+    default=10.0,
+    show_default=True,
+    help="Shortest static segment [s].",
+)
+@click.option(
+    "--max-accel-std-m-s2",
+    type=float,
+    default=1.5,
+    show_default=True,
+    help="Wizard: largest acceptable accelerometer std of a face [m/s²].",
+)
 @click.option("--no-gyro", is_flag=True, help="Accelerometer only.")
 @click.option("--wizard", is_flag=True, help="Guide through the six faces one by one.")
-@click.option("-y", "--yes", is_flag=True, help="Do not ask: accept the segments and write the rig.")
-def imu(log: Path, rig_path: Path | None, latitude_deg: float | None, height_m: float | None,
-        gravity_m_s2: float | None, orientation: str, min_still_s: float, max_accel_std_m_s2: float,
-        no_gyro: bool, wizard: bool, yes: bool) -> None:
+@click.option(
+    "-y", "--yes", is_flag=True, help="Do not ask: accept the segments and write the rig."
+)
+def imu(
+    log: Path,
+    rig_path: Path | None,
+    latitude_deg: float | None,
+    height_m: float | None,
+    gravity_m_s2: float | None,
+    orientation: str,
+    min_still_s: float,
+    max_accel_std_m_s2: float,
+    no_gyro: bool,
+    wizard: bool,
+    yes: bool,
+) -> None:
     """Six-face IMU intrinsics (eq. 1-2) from LOG (flight folder or any log the importers read)."""
     from fgnav.calib.imu_intrinsics import FaceOrientation, calibrate_six_face
     from fgnav.calib.report import face_residual_table, imu_tables
@@ -97,23 +137,38 @@ def imu(log: Path, rig_path: Path | None, latitude_deg: float | None, height_m: 
     mode = FaceOrientation(orientation)
     if wizard:
         if mode is FaceOrientation.UNKNOWN:
-            raise CalibrationError("the wizard guides the six known faces; drop --orientation unknown")
+            raise CalibrationError(
+                "the wizard guides the six known faces; drop --orientation unknown"
+            )
         # find short pieces too, so that a face held too briefly is reported rather than missed
         wdet = StaticDetectionConfig(min_duration_s=min(2.0, min_still_s))
         segs = _wizard(log, wdet, min_still_s, max_accel_std_m_s2, yes)
     else:
         fl = load_flight(log)
         imu_df = fl.imu
-        segs = detect_static_segments(imu_df["t"].to_numpy(), imu_df[["ax", "ay", "az"]].to_numpy(),
-                                      imu_df[["wx", "wy", "wz"]].to_numpy(), config=det)
+        segs = detect_static_segments(
+            imu_df["t"].to_numpy(),
+            imu_df[["ax", "ay", "az"]].to_numpy(),
+            imu_df[["wx", "wy", "wz"]].to_numpy(),
+            config=det,
+        )
         click.echo(f"{len(segs)} static segment(s) found in {log}:\n{_segments_table(segs)}")
         if not yes and not click.confirm("use these segments?", default=True):
             raise click.Abort()
     flight = load_flight(log)
-    cal = calibrate_six_face(flight, latitude_deg=lat, height_m=h, gravity=gravity_m_s2, orientation=mode,
-                             segments=segs, estimate_gyro=not no_gyro)
-    click.echo(f"\ngravity {cal.gravity:.5f} m/s² at latitude {lat:.4f}°; accel chi² {cal.accel_chi2:.2f}"
-               + ("" if no_gyro else f", gyro chi² {cal.gyro_chi2:.2f}"))
+    cal = calibrate_six_face(
+        flight,
+        latitude_deg=lat,
+        height_m=h,
+        gravity=gravity_m_s2,
+        orientation=mode,
+        segments=segs,
+        estimate_gyro=not no_gyro,
+    )
+    click.echo(
+        f"\ngravity {cal.gravity:.5f} m/s² at latitude {lat:.4f}°; accel chi² {cal.accel_chi2:.2f}"
+        + ("" if no_gyro else f", gyro chi² {cal.gyro_chi2:.2f}")
+    )
     click.echo(imu_tables(cal))
     click.echo("\n" + face_residual_table(cal))
     for w in cal.warnings:
@@ -121,7 +176,9 @@ def imu(log: Path, rig_path: Path | None, latitude_deg: float | None, height_m: 
     _write(rig_path, lambda r: apply_imu_intrinsics(r, cal, source=str(log)), yes)
 
 
-def _wizard(log: Path, det: object, min_still_s: float, max_accel_std: float, yes: bool) -> list[StaticSegment]:
+def _wizard(
+    log: Path, det: StaticDetectionConfig, min_still_s: float, max_accel_std: float, yes: bool
+) -> list[StaticSegment]:
     """Interactive six-face guide; returns the accepted segments in time order."""
     import math
 
@@ -129,13 +186,18 @@ def _wizard(log: Path, det: object, min_still_s: float, max_accel_std: float, ye
     from fgnav.errors import CalibrationError, FgnavError
     from fgnav.io.flight import load_flight
 
-    click.echo(f"Six-face calibration: six statics of at least {min_still_s:.0f} s, one per face, "
-               f"turning the IMU between them. Recording: {log}")
+    click.echo(
+        f"Six-face calibration: six statics of at least {min_still_s:.0f} s, one per face, "
+        f"turning the IMU between them. Recording: {log}"
+    )
     chosen: list[StaticSegment] = []
     after = -math.inf
     for k, face in enumerate(_SIX_FACES, start=1):
         while True:
-            click.echo(f"\nStep {k}/6: put the IMU with {face} up and hold it still for {min_still_s:.0f} s.")
+            click.echo(
+                f"\nStep {k}/6: put the IMU with {face} up and hold it still "
+                f"for {min_still_s:.0f} s."
+            )
             if not yes:
                 click.prompt("press Enter when done", default="", show_default=False)
             try:
@@ -147,20 +209,32 @@ def _wizard(log: Path, det: object, min_still_s: float, max_accel_std: float, ye
                 click.echo(f"cannot read {log} yet: {err}")
                 seg, problems = None, ["the log could not be read"]
             else:
-                segs = detect_static_segments(d["t"].to_numpy(), d[["ax", "ay", "az"]].to_numpy(),
-                                              d[["wx", "wy", "wz"]].to_numpy(), config=det)  # type: ignore[arg-type]
+                segs = detect_static_segments(
+                    d["t"].to_numpy(),
+                    d[["ax", "ay", "az"]].to_numpy(),
+                    d[["wx", "wy", "wz"]].to_numpy(),
+                    config=det,
+                )
                 seg = find_face_segment(segs, face, after_t_s=after)
-                problems = assess_segment(seg, face, min_duration_s=min_still_s, max_accel_std=max_accel_std)
+                problems = assess_segment(
+                    seg, face, min_duration_s=min_still_s, max_accel_std=max_accel_std
+                )
             if seg is not None:
-                click.echo(f"{seg.describe()}, {'ok' if not problems else 'NOT ok: ' + '; '.join(problems)}")
+                click.echo(
+                    f"{seg.describe()}, "
+                    f"{'ok' if not problems else 'NOT ok: ' + '; '.join(problems)}"
+                )
             else:
                 click.echo(f"{face}: {problems[0]} after t = {max(after, 0.0):.1f} s")
             if not problems:
                 break
             if yes:
                 raise CalibrationError(f"face {face}: {'; '.join(problems)}")
-            act = click.prompt("redo this face, accept it anyway, or quit", default="redo",
-                               type=click.Choice(["redo", "accept", "quit"]))
+            act = click.prompt(
+                "redo this face, accept it anyway, or quit",
+                default="redo",
+                type=click.Choice(["redo", "accept", "quit"]),
+            )
             if act == "quit":
                 raise click.Abort()
             if act == "accept" and seg is not None:
@@ -175,15 +249,36 @@ def _wizard(log: Path, det: object, min_still_s: float, max_accel_std: float, ye
 
 @calib.command()
 @click.argument("log", type=click.Path(exists=True, path_type=Path))
-@click.option("--rig", "rig_path", type=click.Path(dir_okay=False, path_type=Path), help="Rig file to update.")
-@click.option("--plot", type=click.Path(dir_okay=False, path_type=Path), help="Write the log-log Allan plot here.")
-@click.option("--kalibr", "kalibr_path", type=click.Path(dir_okay=False, path_type=Path),
-              help="Also write a Kalibr imu.yaml with the four noise values.")
-@click.option("--max-tau-fraction", type=float, default=0.1, show_default=True,
-              help="Longest averaging time as a fraction of the record.")
+@click.option(
+    "--rig", "rig_path", type=click.Path(dir_okay=False, path_type=Path), help="Rig file to update."
+)
+@click.option(
+    "--plot",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Write the log-log Allan plot here.",
+)
+@click.option(
+    "--kalibr",
+    "kalibr_path",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Also write a Kalibr imu.yaml with the four noise values.",
+)
+@click.option(
+    "--max-tau-fraction",
+    type=float,
+    default=0.1,
+    show_default=True,
+    help="Longest averaging time as a fraction of the record.",
+)
 @click.option("-y", "--yes", is_flag=True, help="Write the rig without asking.")
-def noise(log: Path, rig_path: Path | None, plot: Path | None, kalibr_path: Path | None,
-          max_tau_fraction: float, yes: bool) -> None:
+def noise(
+    log: Path,
+    rig_path: Path | None,
+    plot: Path | None,
+    kalibr_path: Path | None,
+    max_tau_fraction: float,
+    yes: bool,
+) -> None:
     """Noise densities and random walks (Kalibr names) from a long static LOG."""
     import yaml
 
@@ -200,27 +295,55 @@ def noise(log: Path, rig_path: Path | None, plot: Path | None, kalibr_path: Path
         plot_allan(cal, plot)
         click.echo(f"wrote {plot}")
     if kalibr_path is not None:
-        atomic_write_text(kalibr_path, "# Kalibr IMU noise model written by fgnav calib noise\n"
-                          + yaml.safe_dump({"rostopic": "/imu", **{k: float(v) for k, v in cal.kalibr().items()}},
-                                           sort_keys=False))
+        atomic_write_text(
+            kalibr_path,
+            "# Kalibr IMU noise model written by fgnav calib noise\n"
+            + yaml.safe_dump(
+                {"rostopic": "/imu", **{k: float(v) for k, v in cal.kalibr().items()}},
+                sort_keys=False,
+            ),
+        )
         click.echo(f"wrote {kalibr_path}")
     _write(rig_path, lambda r: apply_noise(r, cal, source=str(log)), yes)
 
 
 @calib.command()
 @click.argument("reference", type=click.Path(exists=True, dir_okay=False, path_type=Path))
-@click.option("--geometry", type=click.Path(exists=True, dir_okay=False, path_type=Path),
-              help="Nominal triangulation geometry YAML (default: built-in nominal values).")
-@click.option("--rig", "rig_path", type=click.Path(dir_okay=False, path_type=Path), help="Rig file to update.")
+@click.option(
+    "--geometry",
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+    help="Nominal triangulation geometry YAML (default: built-in nominal values).",
+)
+@click.option(
+    "--rig", "rig_path", type=click.Path(dir_okay=False, path_type=Path), help="Rig file to update."
+)
 @click.option("--station", default="laser1", show_default=True, help="Laser station id in the rig.")
-@click.option("--loss", type=click.Choice(_LOSSES), default="cauchy", show_default=True, help="Robust loss.")
-@click.option("--outlier-threshold", type=float, default=4.0, show_default=True,
-              help="Flag samples beyond this many sigma.")
-@click.option("--outliers-out", type=click.Path(dir_okay=False, path_type=Path),
-              help="Write the reference rows with residuals and outlier flags (CSV).")
+@click.option(
+    "--loss", type=click.Choice(_LOSSES), default="cauchy", show_default=True, help="Robust loss."
+)
+@click.option(
+    "--outlier-threshold",
+    type=float,
+    default=4.0,
+    show_default=True,
+    help="Flag samples beyond this many sigma.",
+)
+@click.option(
+    "--outliers-out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Write the reference rows with residuals and outlier flags (CSV).",
+)
 @click.option("-y", "--yes", is_flag=True, help="Write the rig without asking.")
-def laser(reference: Path, geometry: Path | None, rig_path: Path | None, station: str, loss: str,
-          outlier_threshold: float, outliers_out: Path | None, yes: bool) -> None:
+def laser(
+    reference: Path,
+    geometry: Path | None,
+    rig_path: Path | None,
+    station: str,
+    loss: str,
+    outlier_threshold: float,
+    outliers_out: Path | None,
+    yes: bool,
+) -> None:
     """Laser range (eq. 4-5) and angle calibration from REFERENCE.csv."""
     import pandas as pd
 
@@ -231,13 +354,18 @@ def laser(reference: Path, geometry: Path | None, rig_path: Path | None, station
 
     samples = read_laser_reference(reference)
     geo = read_laser_geometry(geometry) if geometry is not None else None
-    cal = calibrate_laser(samples, geometry=geo, loss=LossKind(loss),
-                          outlier_threshold=outlier_threshold)
+    cal = calibrate_laser(
+        samples, geometry=geo, loss=LossKind(loss), outlier_threshold=outlier_threshold
+    )
     click.echo(laser_table(cal))
     if outliers_out is not None:
         df = pd.read_csv(reference, comment="#")
-        df = df.assign(res_range_m=cal.residuals[:, 0], res_azimuth_rad=cal.residuals[:, 1],
-                       res_elevation_rad=cal.residuals[:, 2], outlier=cal.outliers.astype(int))
+        df = df.assign(
+            res_range_m=cal.residuals[:, 0],
+            res_azimuth_rad=cal.residuals[:, 1],
+            res_elevation_rad=cal.residuals[:, 2],
+            outlier=cal.outliers.astype(int),
+        )
         with atomic_open(outliers_out, "w", newline="") as fh:
             df.to_csv(fh, index=False, float_format="%.10g")
         click.echo(f"wrote {outliers_out}")
@@ -250,23 +378,61 @@ def laser(reference: Path, geometry: Path | None, rig_path: Path | None, station
 
 @calib.command()
 @click.argument("radar_log", type=click.Path(exists=True, path_type=Path))
-@click.option("--reference", type=click.Path(exists=True, dir_okay=False, path_type=Path), required=True,
-              help="Reference trajectory CSV (fgnav trajectory format).")
-@click.option("--rig", "rig_path", type=click.Path(dir_okay=False, path_type=Path), help="Rig file to update.")
-@click.option("--station", default="radar1", show_default=True, help="Radar station id (rows and rig).")
-@click.option("--select-station", is_flag=True, help="Use only the log rows whose station column is --station.")
-@click.option("--known-yaw-deg", type=float, help="Surveyed yaw of the radar frame [deg]; then the azimuth "
-              "bias is estimated instead of the yaw.")
+@click.option(
+    "--reference",
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+    required=True,
+    help="Reference trajectory CSV (fgnav trajectory format).",
+)
+@click.option(
+    "--rig", "rig_path", type=click.Path(dir_okay=False, path_type=Path), help="Rig file to update."
+)
+@click.option(
+    "--station", default="radar1", show_default=True, help="Radar station id (rows and rig)."
+)
+@click.option(
+    "--select-station",
+    is_flag=True,
+    help="Use only the log rows whose station column is --station.",
+)
+@click.option(
+    "--known-yaw-deg",
+    type=float,
+    help="Surveyed yaw of the radar frame [deg]; then the azimuth "
+    "bias is estimated instead of the yaw.",
+)
 @click.option("--target-lever-arm-m", type=float, nargs=3, help="Tracked point in body FLU [m].")
-@click.option("--loss", type=click.Choice(_LOSSES), default="cauchy", show_default=True, help="Robust loss.")
-@click.option("--outlier-threshold", type=float, default=4.0, show_default=True,
-              help="Flag samples beyond this many sigma.")
-@click.option("--sigma-degree", type=click.IntRange(0, 2), default=1, show_default=True,
-              help="Degree of the eq. 6 sigma polynomials.")
+@click.option(
+    "--loss", type=click.Choice(_LOSSES), default="cauchy", show_default=True, help="Robust loss."
+)
+@click.option(
+    "--outlier-threshold",
+    type=float,
+    default=4.0,
+    show_default=True,
+    help="Flag samples beyond this many sigma.",
+)
+@click.option(
+    "--sigma-degree",
+    type=click.IntRange(0, 2),
+    default=1,
+    show_default=True,
+    help="Degree of the eq. 6 sigma polynomials.",
+)
 @click.option("-y", "--yes", is_flag=True, help="Write the rig without asking.")
-def radar(radar_log: Path, reference: Path, rig_path: Path | None, station: str, select_station: bool,
-          known_yaw_deg: float | None, target_lever_arm_m: tuple[float, float, float] | None, loss: str,
-          outlier_threshold: float, sigma_degree: int, yes: bool) -> None:
+def radar(
+    radar_log: Path,
+    reference: Path,
+    rig_path: Path | None,
+    station: str,
+    select_station: bool,
+    known_yaw_deg: float | None,
+    target_lever_arm_m: tuple[float, float, float] | None,
+    loss: str,
+    outlier_threshold: float,
+    sigma_degree: int,
+    yes: bool,
+) -> None:
     """Radar site, orientation, channel errors and eq. 6 sigmas from RADAR_LOG and a reference."""
     import math
 
@@ -284,9 +450,15 @@ def radar(radar_log: Path, reference: Path, rig_path: Path | None, station: str,
     except FgnavError as err:
         raise CalibrationError(str(err)) from err
     lever = np.array(target_lever_arm_m) if target_lever_arm_m else None
-    cal = calibrate_radar(track, ref, body_p_target=lever, loss=LossKind(loss),
-                          known_yaw=None if known_yaw_deg is None else math.radians(known_yaw_deg),
-                          outlier_threshold=outlier_threshold, sigma_degree=sigma_degree)
+    cal = calibrate_radar(
+        track,
+        ref,
+        body_p_target=lever,
+        loss=LossKind(loss),
+        known_yaw=None if known_yaw_deg is None else math.radians(known_yaw_deg),
+        outlier_threshold=outlier_threshold,
+        sigma_degree=sigma_degree,
+    )
     click.echo(radar_table(cal))
 
     def upd(r: Rig) -> Rig:

@@ -27,7 +27,7 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from fgnav._typing import FloatArray, Mat3, Vec3
+from fgnav._typing import FloatArray, Vec3
 from fgnav.frames import earth_rate_enu, normal_gravity, rot_x, rot_y, rot_z
 from fgnav.io.atomic import atomic_write_text
 from fgnav.io.flight import Flight, write_flight_csv
@@ -37,11 +37,15 @@ logger = logging.getLogger(__name__)
 
 DEG = math.pi / 180.0
 
-PAPER_ACCEL = AxisIntrinsics(misalignment=(0.02, 0.01, 0.01), scale=(0.99, 1.01, 0.98),
-                             bias=(0.51, 0.65, 0.82))
+PAPER_ACCEL = AxisIntrinsics(
+    misalignment=(0.02, 0.01, 0.01), scale=(0.99, 1.01, 0.98), bias=(0.51, 0.65, 0.82)
+)
 """Table 1 of the reference paper (bias in m/s^2)."""
-PAPER_GYRO = AxisIntrinsics(misalignment=(0.02, 0.01, 0.02), scale=(0.99, 1.00, 0.98),
-                            bias=(-1.51 * DEG, 1.52 * DEG, 1.01 * DEG))
+PAPER_GYRO = AxisIntrinsics(
+    misalignment=(0.02, 0.01, 0.02),
+    scale=(0.99, 1.00, 0.98),
+    bias=(-1.51 * DEG, 1.52 * DEG, 1.01 * DEG),
+)
 """Table 2 of the reference paper (bias -1.51, 1.52, 1.01 deg/s, here in rad/s)."""
 TABLE3_GYRO_ARW = 0.05 * DEG / 60.0
 """Table 3 gyro angle random walk 0.05 deg/sqrt(h), as a noise density [rad/s/sqrt(Hz)]."""
@@ -53,15 +57,23 @@ TABLE3_ACCEL_BIAS = 50e-6 * 9.80665
 """Table 3 accelerometer constant bias 50 micro-g [m/s^2] (the Allan set's bias instability)."""
 
 SIX_FACE_SEQUENCE: tuple[tuple[str, float], ...] = (
-    ("x", 90.0), ("x", 180.0), ("z", -90.0), ("y", 180.0), ("y", 90.0))
+    ("x", 90.0),
+    ("x", 180.0),
+    ("z", -90.0),
+    ("y", 180.0),
+    ("y", 90.0),
+)
 """Rotations about IMU axes [deg] that visit +Z, +Y, -Y, +X, -X, -Z up in turn."""
 
 _AXES = {"x": rot_x, "y": rot_y, "z": rot_z}
 
 
 def _write_truth(path: Path, truth: dict[str, Any]) -> None:
-    atomic_write_text(path, "# truth of a generated fgnav calibration data set\n"
-                      + yaml.safe_dump(_plain(truth), sort_keys=False))
+    atomic_write_text(
+        path,
+        "# truth of a generated fgnav calibration data set\n"
+        + yaml.safe_dump(_plain(truth), sort_keys=False),
+    )
 
 
 def _plain(obj: Any) -> Any:
@@ -97,14 +109,21 @@ def _face_label(up_imu: Vec3) -> str:
     return f"{'+' if up_imu[k] > 0 else '-'}{'XYZ'[k]}"
 
 
-def simulate_six_face(*, rng: np.random.Generator, hold_s: float = 300.0, rotation_s: float = 4.0,
-                      rate_hz: float = 100.0, accel: AxisIntrinsics = PAPER_ACCEL,
-                      gyro: AxisIntrinsics = PAPER_GYRO,
-                      accel_noise_density: float = TABLE3_ACCEL_VRW,
-                      gyro_noise_density: float = TABLE3_GYRO_ARW, latitude_deg: float = 43.8,
-                      height_m: float = 220.0, heading0_deg: float = 30.0,
-                      sequence: tuple[tuple[str | tuple[float, float, float], float], ...] = SIX_FACE_SEQUENCE,
-                      ) -> tuple[Flight, SixFaceTruth]:
+def simulate_six_face(
+    *,
+    rng: np.random.Generator,
+    hold_s: float = 300.0,
+    rotation_s: float = 4.0,
+    rate_hz: float = 100.0,
+    accel: AxisIntrinsics = PAPER_ACCEL,
+    gyro: AxisIntrinsics = PAPER_GYRO,
+    accel_noise_density: float = TABLE3_ACCEL_VRW,
+    gyro_noise_density: float = TABLE3_GYRO_ARW,
+    latitude_deg: float = 43.8,
+    height_m: float = 220.0,
+    heading0_deg: float = 30.0,
+    sequence: tuple[tuple[str | tuple[float, float, float], float], ...] = SIX_FACE_SEQUENCE,
+) -> tuple[Flight, SixFaceTruth]:
     """Simulate a static-and-rotate record on a level table fixed to the rotating Earth.
 
     The IMU starts with +Z up and heading ``heading0_deg``, holds still ``hold_s``, then turns
@@ -142,15 +161,21 @@ def simulate_six_face(*, rng: np.random.Generator, hold_s: float = 300.0, rotati
         if step is None:
             break
         ax_spec, ang_deg = step
-        axis = (np.eye(3)["xyz".index(ax_spec)] if isinstance(ax_spec, str)
-                else np.asarray(ax_spec, float) / np.linalg.norm(ax_spec))
+        axis = (
+            np.eye(3)["xyz".index(ax_spec)]
+            if isinstance(ax_spec, str)
+            else np.asarray(ax_spec, float) / np.linalg.norm(ax_spec)
+        )
         theta = ang_deg * DEG
         tau = (np.arange(n_rot) + 0.5) / n_rot
         phi = theta * (tau - np.sin(2 * np.pi * tau) / (2 * np.pi))
         rate = theta / rotation_s * (1 - np.cos(2 * np.pi * tau))
         K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-        R = (np.eye(3)[None] + np.sin(phi)[:, None, None] * K
-             + (1 - np.cos(phi))[:, None, None] * (K @ K)[None])
+        R = (
+            np.eye(3)[None]
+            + np.sin(phi)[:, None, None] * K
+            + (1 - np.cos(phi))[:, None, None] * (K @ K)[None]
+        )
         Cs.append(C[None] @ R)
         w_nb.append(rate[:, None] * axis[None])
         K_full = np.eye(3) + math.sin(theta) * K + (1 - math.cos(theta)) * (K @ K)
@@ -163,22 +188,35 @@ def simulate_six_face(*, rng: np.random.Generator, hold_s: float = 300.0, rotati
     sa, sg = accel_noise_density * math.sqrt(rate_hz), gyro_noise_density * math.sqrt(rate_hz)
     a_raw = accel.distort(f_true) + sa * rng.standard_normal((n, 3))
     w_raw = gyro.distort(w_true) + sg * rng.standard_normal((n, 3))
-    df = pd.DataFrame(np.column_stack([np.arange(n) * dt, a_raw, w_raw]),
-                      columns=["t", "ax", "ay", "az", "wx", "wy", "wz"])
-    truth = SixFaceTruth(accel=accel, gyro=gyro, latitude_deg=latitude_deg, height_m=height_m,
-                         gravity=g, accelerometer_noise_density=accel_noise_density,
-                         gyroscope_noise_density=gyro_noise_density, faces=tuple(faces),
-                         heading0=heading0_deg * DEG)
+    df = pd.DataFrame(
+        np.column_stack([np.arange(n) * dt, a_raw, w_raw]),
+        columns=["t", "ax", "ay", "az", "wx", "wy", "wz"],
+    )
+    truth = SixFaceTruth(
+        accel=accel,
+        gyro=gyro,
+        latitude_deg=latitude_deg,
+        height_m=height_m,
+        gravity=g,
+        accelerometer_noise_density=accel_noise_density,
+        gyroscope_noise_density=gyro_noise_density,
+        faces=tuple(faces),
+        heading0=heading0_deg * DEG,
+    )
     return Flight(imu=df, meta={"source": "simulated six-face", "kind": "six-face"}), truth
 
 
 def _intrinsics_dict(x: AxisIntrinsics, bias_key: str, unit: float) -> dict[str, Any]:
-    return {"misalignment": list(x.misalignment), "scale": list(x.scale),
-            bias_key: [b / unit for b in x.bias]}
+    return {
+        "misalignment": list(x.misalignment),
+        "scale": list(x.scale),
+        bias_key: [b / unit for b in x.bias],
+    }
 
 
-def write_six_face(out: str | Path, *, seed: int = 0, overwrite: bool = False,
-                   **kwargs: Any) -> Path:
+def write_six_face(
+    out: str | Path, *, seed: int = 0, overwrite: bool = False, **kwargs: Any
+) -> Path:
     """Simulate (:func:`simulate_six_face`) and write a flight folder plus ``truth.yaml``.
 
     Returns:
@@ -190,21 +228,31 @@ def write_six_face(out: str | Path, *, seed: int = 0, overwrite: bool = False,
     out = Path(out)
     flight, truth = simulate_six_face(rng=np.random.default_rng(seed), **kwargs)
     write_flight_csv(flight, out, overwrite=overwrite)
-    _write_truth(out / "truth.yaml", {
-        "kind": "six-face", "seed": seed, "latitude_deg": truth.latitude_deg, "height_m": truth.height_m,
-        "gravity_m_s2": truth.gravity, "faces": list(truth.faces),
-        "heading0_deg": truth.heading0 / DEG,
-        "accelerometer": _intrinsics_dict(truth.accel, "bias_m_s2", 1.0),
-        "gyroscope": _intrinsics_dict(truth.gyro, "bias_deg_s", DEG),
-        "accelerometer_noise_density": truth.accelerometer_noise_density,
-        "gyroscope_noise_density": truth.gyroscope_noise_density})
+    _write_truth(
+        out / "truth.yaml",
+        {
+            "kind": "six-face",
+            "seed": seed,
+            "latitude_deg": truth.latitude_deg,
+            "height_m": truth.height_m,
+            "gravity_m_s2": truth.gravity,
+            "faces": list(truth.faces),
+            "heading0_deg": truth.heading0 / DEG,
+            "accelerometer": _intrinsics_dict(truth.accel, "bias_m_s2", 1.0),
+            "gyroscope": _intrinsics_dict(truth.gyro, "bias_deg_s", DEG),
+            "accelerometer_noise_density": truth.accelerometer_noise_density,
+            "gyroscope_noise_density": truth.gyroscope_noise_density,
+        },
+    )
     return out
 
 
 # --------------------------------------------------------------------------- allan
 
 
-def flicker_noise(n: int, rate_hz: float, bias_instability: float, rng: np.random.Generator) -> FloatArray:
+def flicker_noise(
+    n: int, rate_hz: float, bias_instability: float, rng: np.random.Generator
+) -> FloatArray:
     """Flicker (1/f) noise of bias instability B, synthesised in the frequency domain.
 
     The one-sided PSD is ``B^2 / (pi f)`` (IEEE Std 952's two-sided ``B^2 / (2 pi f)``) between
@@ -254,19 +302,32 @@ class AllanTruth:
     duration_s: float
 
 
-DEFAULT_ALLAN_ACCEL = AxisNoiseTruth(white=0.05 / 60.0, bias_instability=TABLE3_ACCEL_BIAS,
-                                     random_walk=0.664 * TABLE3_ACCEL_BIAS * math.sqrt(3.0 / 300.0))
-"""Accelerometer noise of the Allan set: VRW 0.05 m/s/sqrt(h) (Table 3's 5 m/s/sqrt(h) would hide the
-bias-instability floor until tau ~ 18 h), B = Table 3's 50 micro-g, K crossing the floor near 300 s."""
-DEFAULT_ALLAN_GYRO = AxisNoiseTruth(white=TABLE3_GYRO_ARW, bias_instability=TABLE3_GYRO_BIAS,
-                                    random_walk=0.664 * TABLE3_GYRO_BIAS * math.sqrt(3.0 / 300.0))
+DEFAULT_ALLAN_ACCEL = AxisNoiseTruth(
+    white=0.05 / 60.0,
+    bias_instability=TABLE3_ACCEL_BIAS,
+    random_walk=0.664 * TABLE3_ACCEL_BIAS * math.sqrt(3.0 / 300.0),
+)
+"""Accelerometer noise of the Allan set: VRW 0.05 m/s/sqrt(h) (Table 3's 5 m/s/sqrt(h) would
+hide the bias-instability floor until tau ~ 18 h), B = Table 3's 50 micro-g, K crossing the
+floor near 300 s."""
+DEFAULT_ALLAN_GYRO = AxisNoiseTruth(
+    white=TABLE3_GYRO_ARW,
+    bias_instability=TABLE3_GYRO_BIAS,
+    random_walk=0.664 * TABLE3_GYRO_BIAS * math.sqrt(3.0 / 300.0),
+)
 """Gyro noise of the Allan set: Table 3 ARW 0.05 deg/sqrt(h), B = Table 3's 5 deg/h, K crossing the
 floor near tau = 300 s."""
 
 
-def simulate_allan(*, rng: np.random.Generator, duration_s: float = 3600.0, rate_hz: float = 100.0,
-                   accel: AxisNoiseTruth = DEFAULT_ALLAN_ACCEL, gyro: AxisNoiseTruth = DEFAULT_ALLAN_GYRO,
-                   latitude_deg: float = 43.8) -> tuple[Flight, AllanTruth]:
+def simulate_allan(
+    *,
+    rng: np.random.Generator,
+    duration_s: float = 3600.0,
+    rate_hz: float = 100.0,
+    accel: AxisNoiseTruth = DEFAULT_ALLAN_ACCEL,
+    gyro: AxisNoiseTruth = DEFAULT_ALLAN_GYRO,
+    latitude_deg: float = 43.8,
+) -> tuple[Flight, AllanTruth]:
     """A static record (+Z up) with white noise, flicker bias and bias random walk on every axis.
 
     White noise has per-sample sigma ``N sqrt(rate)``; the random walk steps by ``K sqrt(dt)``.
@@ -287,10 +348,14 @@ def simulate_allan(*, rng: np.random.Generator, duration_s: float = 3600.0, rate
         if p.random_walk > 0:
             x += np.cumsum(p.random_walk * math.sqrt(dt) * rng.standard_normal(n))
         cols.append(x + const[k])
-    df = pd.DataFrame(np.column_stack([np.arange(n) * dt, *cols]),
-                      columns=["t", "ax", "ay", "az", "wx", "wy", "wz"])
-    return (Flight(imu=df, meta={"source": "simulated allan", "kind": "allan"}),
-            AllanTruth(accel=accel, gyro=gyro, rate_hz=rate_hz, duration_s=n * dt))
+    df = pd.DataFrame(
+        np.column_stack([np.arange(n) * dt, *cols]),
+        columns=["t", "ax", "ay", "az", "wx", "wy", "wz"],
+    )
+    return (
+        Flight(imu=df, meta={"source": "simulated allan", "kind": "allan"}),
+        AllanTruth(accel=accel, gyro=gyro, rate_hz=rate_hz, duration_s=n * dt),
+    )
 
 
 def write_allan(out: str | Path, *, seed: int = 0, overwrite: bool = False, **kwargs: Any) -> Path:
@@ -298,11 +363,19 @@ def write_allan(out: str | Path, *, seed: int = 0, overwrite: bool = False, **kw
     out = Path(out)
     flight, truth = simulate_allan(rng=np.random.default_rng(seed), **kwargs)
     write_flight_csv(flight, out, overwrite=overwrite)
-    _write_truth(out / "truth.yaml", {"kind": "allan", "seed": seed, "rate_hz": truth.rate_hz,
-                                      "duration_s": truth.duration_s,
-                                      "accelerometer": asdict(truth.accel), "gyroscope": asdict(truth.gyro),
-                                      "units": "white [unit/sqrt(Hz)], bias_instability [unit], "
-                                               "random_walk [unit/s/sqrt(Hz)]; unit m/s^2 or rad/s"})
+    _write_truth(
+        out / "truth.yaml",
+        {
+            "kind": "allan",
+            "seed": seed,
+            "rate_hz": truth.rate_hz,
+            "duration_s": truth.duration_s,
+            "accelerometer": asdict(truth.accel),
+            "gyroscope": asdict(truth.gyro),
+            "units": "white [unit/sqrt(Hz)], bias_instability [unit], "
+            "random_walk [unit/s/sqrt(Hz)]; unit m/s^2 or rad/s",
+        },
+    )
     return out
 
 
@@ -327,10 +400,16 @@ class LaserTruth:
     outliers: tuple[int, ...] = field(default=())
 
 
-def simulate_laser_reference(*, rng: np.random.Generator, n: int = 400, truth: LaserTruth | None = None,
-                             outlier_fraction: float = 0.05, range_min_m: float = 20.0,
-                             range_max_m: float = 150.0, geometry: Any = None,
-                             ) -> tuple[pd.DataFrame, LaserTruth, Any]:
+def simulate_laser_reference(
+    *,
+    rng: np.random.Generator,
+    n: int = 400,
+    truth: LaserTruth | None = None,
+    outlier_fraction: float = 0.05,
+    range_min_m: float = 20.0,
+    range_max_m: float = 150.0,
+    geometry: Any = None,
+) -> tuple[pd.DataFrame, LaserTruth, Any]:
     """Reference samples for :func:`fgnav.calib.laser.calibrate_laser`.
 
     Targets are drawn uniformly in range, azimuth (-60..60 deg) and elevation (2..40 deg). The
@@ -371,13 +450,22 @@ def simulate_laser_reference(*, rng: np.random.Generator, n: int = 400, truth: L
                 az[i] += off
             else:
                 el[i] += off
-    df = pd.DataFrame({"u_px": u, "azimuth_raw_rad": az, "elevation_raw_rad": el, "range_ref_m": rng_ref,
-                       "azimuth_ref_rad": az_ref, "elevation_ref_rad": el_ref})
+    df = pd.DataFrame(
+        {
+            "u_px": u,
+            "azimuth_raw_rad": az,
+            "elevation_raw_rad": el,
+            "range_ref_m": rng_ref,
+            "azimuth_ref_rad": az_ref,
+            "elevation_ref_rad": el_ref,
+        }
+    )
     return df, LaserTruth(**{**asdict(tr), "outliers": tuple(int(i) for i in bad)}), g
 
 
-def write_laser_reference(out: str | Path, *, seed: int = 0, overwrite: bool = False,
-                          **kwargs: Any) -> Path:
+def write_laser_reference(
+    out: str | Path, *, seed: int = 0, overwrite: bool = False, **kwargs: Any
+) -> Path:
     """Write ``reference.csv``, ``geometry.yaml`` and ``truth.yaml`` into the folder ``out``.
 
     Raises:
@@ -392,12 +480,21 @@ def write_laser_reference(out: str | Path, *, seed: int = 0, overwrite: bool = F
     df, tr, g = simulate_laser_reference(rng=np.random.default_rng(seed), **kwargs)
     with atomic_open(out / "reference.csv", "w", newline="") as fh:
         df.to_csv(fh, index=False, float_format="%.12g")
-    atomic_write_text(out / "geometry.yaml", yaml.safe_dump(laser_geometry_dict(g), sort_keys=False))
+    atomic_write_text(
+        out / "geometry.yaml", yaml.safe_dump(laser_geometry_dict(g), sort_keys=False)
+    )
     t = asdict(tr)
     for k in ("b_az", "b_el", "sigma_az", "sigma_el"):
         t[k + "_deg"] = t.pop(k) / DEG
-    _write_truth(out / "truth.yaml", {"kind": "laser-reference", "seed": seed, **t,
-                                      "units": "u0 px, b_s and sigma_0 m, sigma_u px, angles deg"})
+    _write_truth(
+        out / "truth.yaml",
+        {
+            "kind": "laser-reference",
+            "seed": seed,
+            **t,
+            "units": "u0 px, b_s and sigma_0 m, sigma_u px, angles deg",
+        },
+    )
     return out
 
 
@@ -419,8 +516,11 @@ class RadarTruth:
     outliers: tuple[int, ...] = field(default=())
 
 
-def reference_orbit(duration_s: float = 900.0, rate_hz: float = 10.0,
-                    origin: tuple[float, float, float] = (43.8, 125.3, 220.0)) -> Any:
+def reference_orbit(
+    duration_s: float = 900.0,
+    rate_hz: float = 10.0,
+    origin: tuple[float, float, float] = (43.8, 125.3, 220.0),
+) -> Any:
     """A reference trajectory: circles of 300-900 m radius, climbing 100-400 m, 20 m/s.
 
     Returns:
@@ -431,16 +531,28 @@ def reference_orbit(duration_s: float = 900.0, rate_hz: float = 10.0,
     t = np.arange(0.0, duration_s, 1.0 / rate_hz)
     radius = 600.0 + 300.0 * np.sin(2 * np.pi * t / duration_s)
     ang = np.cumsum(np.r_[0.0, np.diff(t)] * 20.0 / radius)
-    p = np.column_stack([radius * np.cos(ang), radius * np.sin(ang),
-                         250.0 + 150.0 * np.sin(2 * np.pi * 1.5 * t / duration_s)])
+    p = np.column_stack(
+        [
+            radius * np.cos(ang),
+            radius * np.sin(ang),
+            250.0 + 150.0 * np.sin(2 * np.pi * 1.5 * t / duration_s),
+        ]
+    )
     v = np.gradient(p, t, axis=0)
     rpy = np.column_stack([np.zeros_like(t), np.zeros_like(t), np.arctan2(v[:, 1], v[:, 0])])
-    return Trajectory(t_s=t, enu_p=p, enu_v=v, rpy=rpy, origin=origin, meta={"source": "simulated orbit"})
+    return Trajectory(
+        t_s=t, enu_p=p, enu_v=v, rpy=rpy, origin=origin, meta={"source": "simulated orbit"}
+    )
 
 
-def simulate_radar_reference(*, rng: np.random.Generator, truth: RadarTruth | None = None,
-                             duration_s: float = 900.0, rate_hz: float = 2.0,
-                             outlier_fraction: float = 0.05) -> tuple[pd.DataFrame, Any, RadarTruth]:
+def simulate_radar_reference(
+    *,
+    rng: np.random.Generator,
+    truth: RadarTruth | None = None,
+    duration_s: float = 900.0,
+    rate_hz: float = 2.0,
+    outlier_fraction: float = 0.05,
+) -> tuple[pd.DataFrame, Any, RadarTruth]:
     """Raw radar observations of :func:`reference_orbit` with the errors of ``truth``.
 
     Noise: range ``sigma = c0 + c1 rho``, angles ``sigma_angle``. ``outlier_fraction`` of the
@@ -475,7 +587,9 @@ def simulate_radar_reference(*, rng: np.random.Generator, truth: RadarTruth | No
     return df, ref, RadarTruth(**{**asdict(tr), "outliers": tuple(int(i) for i in bad)})
 
 
-def write_radar_reference(out: str | Path, *, seed: int = 0, overwrite: bool = False, **kwargs: Any) -> Path:
+def write_radar_reference(
+    out: str | Path, *, seed: int = 0, overwrite: bool = False, **kwargs: Any
+) -> Path:
     """Write ``radar.csv``, ``reference.csv`` (trajectory format) and ``truth.yaml`` into ``out``.
 
     Raises:
