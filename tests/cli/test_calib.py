@@ -256,3 +256,11 @@ def test_wizard_follows_a_log_being_recorded(tmp_path):
     assert res.exit_code == 0, res.output
     assert res.output.count(", ok") == 6
     assert "Table 2." in res.output
+
+
+def test_orientation_choices_follow_the_enum():
+    from fgnav.calib.imu_intrinsics import FaceOrientation
+    from fgnav.cli.calib import imu
+
+    opt = next(p for p in imu.params if p.name == "orientation")
+    assert set(opt.type.choices) == {e.value for e in FaceOrientation}

@@ -232,17 +232,22 @@ def read_laser_reference(path: str | Path) -> LaserSamples:
 def _fit(
     fun: Callable[[FloatArray], FloatArray], x0: FloatArray, loss: LossKind, x_scale: FloatArray
 ) -> tuple[FloatArray, FloatArray]:
-    sol = least_squares(
-        fun,
-        x0,
-        loss="linear" if loss is LossKind.NONE else loss.value,
-        f_scale=1.0,
-        x_scale=x_scale,
-        xtol=1e-14,
-        ftol=1e-14,
-        gtol=1e-14,
-        max_nfev=500,
-    )
+    try:
+        sol = least_squares(
+            fun,
+            x0,
+            loss="linear" if loss is LossKind.NONE else loss.value,
+            f_scale=1.0,
+            x_scale=x_scale,
+            xtol=1e-14,
+            ftol=1e-14,
+            gtol=1e-14,
+            max_nfev=500,
+        )
+    except ValueError as err:  # non-finite residuals: pixels beyond the geometry's range
+        raise CalibrationError(
+            f"laser fit failed ({err}); check u_px against the geometry"
+        ) from err
     return sol.x, sol.jac
 
 

@@ -289,17 +289,20 @@ def calibrate_radar(
             out: FloatArray = (resid(x)[m] / S[m]).ravel()
             return out
 
-        sol = least_squares(
-            fun,
-            x,
-            loss="linear" if final or loss is LossKind.NONE else loss.value,
-            f_scale=1.0,
-            x_scale=xs,
-            xtol=1e-13,
-            ftol=1e-13,
-            gtol=1e-13,
-            max_nfev=300,
-        )
+        try:
+            sol = least_squares(
+                fun,
+                x,
+                loss="linear" if final or loss is LossKind.NONE else loss.value,
+                f_scale=1.0,
+                x_scale=xs,
+                xtol=1e-13,
+                ftol=1e-13,
+                gtol=1e-13,
+                max_nfev=300,
+            )
+        except ValueError as err:  # non-finite residuals
+            raise CalibrationError(f"radar fit failed ({err}); check the inputs") from err
         x = sol.x
         p = unpack(x)[0]
         rho = np.linalg.norm(x_ref - p, axis=1)

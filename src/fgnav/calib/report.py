@@ -180,6 +180,7 @@ def laser_table(cal: LaserCalibration) -> str:
         "Laser calibration (eq. 4-5)",
         ["u0 [px]", "k_s", "b_s [m]", "k_az", "b_az [°]", "k_el", "b_el [°]"],
         rows,
+        "{:.6g}",
     )
     c0, _, c2 = cal.range_sigma_poly
     return (
@@ -201,6 +202,7 @@ def radar_table(cal: RadarCalibration) -> str:
         "Radar site (ENU) and orientation",
         ["e [m]", "n [m]", "u [m]", "roll [°]", "pitch [°]", "yaw [°]"],
         rows,
+        "{:.6g}",
     )
     rows2 = [
         (
@@ -218,7 +220,7 @@ def radar_table(cal: RadarCalibration) -> str:
         ),
     ]
     t2 = _table(
-        "Radar channel errors", ["k_rho", "b_rho [m]", "b_az [°]", "b_el [°]"], rows2, "{:.5f}"
+        "Radar channel errors", ["k_rho", "b_rho [m]", "b_az [°]", "b_el [°]"], rows2, "{:.6g}"
     )
     sp = cal.sigma_poly
     note = (
