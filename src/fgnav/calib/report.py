@@ -27,11 +27,36 @@ def _table(
     rows: Sequence[tuple[str, Sequence[float]]],
     fmt: str = "{:.4f}",
 ) -> str:
-    width = max(9, *(len(h) for h in header)) + 1
+    width = max(10, *(len(h) for h in header)) + 1
     lab = max(len(r[0]) for r in rows) + 2 if rows else 0
     lines = [title, " " * lab + "".join(h.rjust(width) for h in header)]
     for name, vals in rows:
-        lines.append(name.ljust(lab) + "".join(fmt.format(v).rjust(width) for v in vals))
+        lines.append(name.ljust(lab) + "".join((" " + fmt.format(v)).rjust(width) for v in vals))
+    return "\n".join(lines)
+
+
+def residual_stats(r: np.ndarray) -> dict[str, float]:
+    """Statistics of residuals, named as evo names them (rmse, mean, median, std, min, max)."""
+    r = np.asarray(r, float)
+    return {
+        "rmse": float(np.sqrt(np.mean(r**2))),
+        "mean": float(np.mean(r)),
+        "median": float(np.median(r)),
+        "std": float(np.std(r)),
+        "min": float(np.min(r)),
+        "max": float(np.max(r)),
+    }
+
+
+def _stats_lines(
+    res: np.ndarray, inliers: np.ndarray, names: Sequence[str], units: Sequence[float]
+) -> str:
+    lines = [
+        f"inlier residuals   {'rmse':>10}{'mean':>10}{'median':>10}{'std':>10}{'min':>10}{'max':>10}"
+    ]
+    for k, (name, unit) in enumerate(zip(names, units, strict=True)):
+        st = residual_stats(res[inliers, k] / unit)
+        lines.append(f"{name:<18} " + "".join(f" {v:9.4g}" for v in st.values()))
     return "\n".join(lines)
 
 
@@ -188,7 +213,13 @@ def laser_table(cal: LaserCalibration) -> str:
         f"(range sigma {c0:.3f} + {c2:.3g} rho² m), azimuth {cal.sigma_az / DEG:.4f}°, elevation "
         f"{cal.sigma_el / DEG:.4f}°\noutliers flagged: {int(np.sum(cal.outliers))} of "
         f"{cal.n_samples}; reduced chi-square (range, az, el) {cal.chi2[0]:.2f}, "
-        f"{cal.chi2[1]:.2f}, {cal.chi2[2]:.2f}"
+        f"{cal.chi2[1]:.2f}, {cal.chi2[2]:.2f}\n"
+        + _stats_lines(
+            cal.residuals,
+            ~cal.outliers,
+            ("range [m]", "azimuth [°]", "elevation [°]"),
+            (1.0, DEG, DEG),
+        )
     )
 
 
@@ -233,5 +264,11 @@ def radar_table(cal: RadarCalibration) -> str:
         f"{sp[1, 0] / DEG:.4f} + {sp[1, 1] / DEG:.3g} rho °; sigma_el = {sp[2, 0] / DEG:.4f} + "
         f"{sp[2, 1] / DEG:.3g} rho °\noutliers flagged: {int(np.sum(cal.outliers))} of "
         f"{len(cal.outliers)}; "
-        f"reduced chi-square {cal.chi2:.2f}"
+        f"reduced chi-square {cal.chi2:.2f}\n"
+        + _stats_lines(
+            cal.residuals,
+            ~cal.outliers,
+            ("range [m]", "azimuth [°]", "elevation [°]"),
+            (1.0, DEG, DEG),
+        )
     )
