@@ -264,3 +264,56 @@ def test_orientation_choices_follow_the_enum():
 
     opt = next(p for p in imu.params if p.name == "orientation")
     assert set(opt.type.choices) == {e.value for e in FaceOrientation}
+
+
+def test_imu_with_rate_table(six_face_dir, tmp_path):
+    from fgnav.sim.calib_data import simulate_rate_table
+
+    flight, segs = simulate_rate_table(rng=np.random.default_rng(4), revolutions=1)
+    write_flight_csv(flight, tmp_path / "rt")
+    spec = {
+        "log": "rt",
+        "segments": [
+            {
+                "t_start_s": float(s.t_start_s),
+                "t_end_s": float(s.t_end_s),
+                "rate_deg_s": [float(np.degrees(v)) for v in s.rate_imu],
+            }
+            for s in segs
+        ],
+    }
+    (tmp_path / "rt.yaml").write_text(yaml.safe_dump(spec))
+    rig = tmp_path / "r.yaml"
+    res = _run(
+        "calib",
+        "imu",
+        six_face_dir,
+        "--latitude-deg",
+        "43.8",
+        "--rate-table",
+        tmp_path / "rt.yaml",
+        "--rig",
+        rig,
+        "-y",
+    )
+    assert res.exit_code == 0, res.output
+    assert "gyro from 6 rate-table segments" in res.output
+    truth = yaml.safe_load((six_face_dir / "truth.yaml").read_text())
+    got = load_rig(rig).imu.gyro
+    assert np.allclose(got.scale, truth["gyroscope"]["scale"], atol=1e-3)
+    assert np.allclose(np.degrees(got.bias), truth["gyroscope"]["bias_deg_s"], atol=1e-3)
+    (tmp_path / "bad.yaml").write_text("segments: [{t_start_s: 1}]\n")
+    res = CliRunner().invoke(
+        cli,
+        [
+            "calib",
+            "imu",
+            str(six_face_dir),
+            "--latitude-deg",
+            "43.8",
+            "--rate-table",
+            str(tmp_path / "bad.yaml"),
+            "-y",
+        ],
+    )
+    assert res.exit_code == 2 and "segments[0]: expected keys" in res.output

@@ -107,6 +107,11 @@ def _segments_table(segs: list[StaticSegment]) -> str:
     help="Wizard: largest acceptable accelerometer std of a face [m/s²].",
 )
 @click.option("--no-gyro", is_flag=True, help="Accelerometer only.")
+@click.option(
+    "--rate-table",
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+    help="Gyro from rate-table segments (YAML, docs/calibration.md) instead of the rotations.",
+)
 @click.option("--wizard", is_flag=True, help="Guide through the six faces one by one.")
 @click.option(
     "-y", "--yes", is_flag=True, help="Do not ask: accept the segments and write the rig."
@@ -121,6 +126,7 @@ def imu(
     min_still_s: float,
     max_accel_std_m_s2: float,
     no_gyro: bool,
+    rate_table: Path | None,
     wizard: bool,
     yes: bool,
 ) -> None:
@@ -163,8 +169,19 @@ def imu(
         gravity=gravity_m_s2,
         orientation=mode,
         segments=segs,
-        estimate_gyro=not no_gyro,
+        estimate_gyro=not no_gyro and rate_table is None,
     )
+    if rate_table is not None and not no_gyro:
+        import dataclasses
+
+        from fgnav.calib.rate_table import calibrate_gyro_rate_table, read_rate_segments
+
+        rlog, rsegs = read_rate_segments(rate_table)
+        rt = calibrate_gyro_rate_table(
+            load_flight(rlog or log), rsegs, latitude_deg=lat, accel=cal.accel
+        )
+        click.echo(f"gyro from {len(rsegs)} rate-table segments, chi² {rt.chi2:.2f}")
+        cal = dataclasses.replace(cal, gyro=rt.gyro, gyro_sigma=rt.sigma, gyro_chi2=rt.chi2)
     click.echo(
         f"\ngravity {cal.gravity:.5f} m/s² at latitude {lat:.4f}°; accel chi² {cal.accel_chi2:.2f}"
         + ("" if no_gyro else f", gyro chi² {cal.gyro_chi2:.2f}")

@@ -393,3 +393,61 @@ __all__ = [
     "write_radar_reference",
     "write_six_face",
 ]
+
+
+# --------------------------------------------------------------------------- rate table
+
+
+def simulate_rate_table(
+    *,
+    rng: np.random.Generator,
+    rate_deg_s: float = 30.0,
+    revolutions: int = 2,
+    rate_hz: float = 100.0,
+    gyro: AxisIntrinsics = PAPER_GYRO,
+    accel: AxisIntrinsics = PAPER_ACCEL,
+    gyro_noise_density: float = TABLE3_GYRO_ARW,
+    accel_noise_density: float = TABLE3_ACCEL_VRW,
+    latitude_deg: float = 43.8,
+) -> tuple[Flight, list[Any]]:
+    """A vertical-axis rate table turning the IMU about +X, +Y, +Z up mountings, both ways.
+
+    Each of the six segments lasts ``revolutions`` whole turns at ``rate_deg_s``; the IMU sits at
+    the table centre (no centripetal term). True rate ``r u_imu + C^T w_ie``.
+
+    Returns:
+        The flight (IMU stream) and the :class:`fgnav.calib.rate_table.RateSegment` list.
+    """
+    from fgnav.calib.rate_table import RateSegment
+
+    lat = latitude_deg * DEG
+    g = normal_gravity(lat, 0.0)
+    w_ie = earth_rate_enu(lat)
+    r = rate_deg_s * DEG
+    n_seg = int(round(revolutions * 360.0 / rate_deg_s * rate_hz))
+    # enu_R_imu of each mounting: IMU axis k up
+    mounts = (rot_y(-np.pi / 2), rot_x(np.pi / 2), np.eye(3))
+    blocks, segs, t0 = [], [], 0.0
+    for k, C0 in enumerate(mounts):
+        up_imu = np.eye(3)[k]
+        assert np.allclose(C0 @ up_imu, [0, 0, 1])
+        for sign in (1.0, -1.0):
+            tt = np.arange(n_seg) / rate_hz
+            C = np.array([rot_z(sign * r * ti) @ C0 for ti in tt])
+            w_true = sign * r * up_imu + C.transpose(0, 2, 1) @ w_ie
+            f_true = C.transpose(0, 2, 1) @ np.array([0.0, 0.0, g])
+            blocks.append((t0 + tt, f_true, w_true))
+            segs.append(RateSegment(t0, t0 + tt[-1], tuple(float(v) for v in sign * r * up_imu)))
+            t0 += tt[-1] + 10.0 / rate_hz
+    t = np.concatenate([b[0] for b in blocks])
+    f = np.concatenate([b[1] for b in blocks])
+    w = np.concatenate([b[2] for b in blocks])
+    n = len(t)
+    a_raw = accel.distort(f) + accel_noise_density * math.sqrt(rate_hz) * rng.standard_normal(
+        (n, 3)
+    )
+    w_raw = gyro.distort(w) + gyro_noise_density * math.sqrt(rate_hz) * rng.standard_normal((n, 3))
+    df = pd.DataFrame(
+        np.column_stack([t, a_raw, w_raw]), columns=["t", "ax", "ay", "az", "wx", "wy", "wz"]
+    )
+    return Flight(imu=df, meta={"source": "simulated rate table"}), segs
