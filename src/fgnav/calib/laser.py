@@ -42,6 +42,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from numpy.typing import NDArray
 from scipy.optimize import least_squares, nnls
 
 from fgnav._typing import FloatArray
@@ -154,7 +155,7 @@ class LaserCalibration:
     sigma_az: float
     sigma_el: float
     range_sigma_poly: tuple[float, float, float]
-    outliers: FloatArray
+    outliers: NDArray[np.bool_]
     residuals: FloatArray
     whitened: FloatArray
     chi2: tuple[float, float, float]

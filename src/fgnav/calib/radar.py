@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from numpy.typing import NDArray
 from scipy.optimize import least_squares, nnls
 
 from fgnav._typing import Array3, FloatArray, Mat3, Vec3
@@ -110,7 +111,7 @@ class RadarCalibration:
     sigma_elevation_bias: float
     azimuth_bias_estimated: bool
     sigma_poly: FloatArray
-    outliers: FloatArray
+    outliers: NDArray[np.bool_]
     residuals: FloatArray
     whitened: FloatArray
     ranges: FloatArray

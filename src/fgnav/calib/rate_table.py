@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: BSD-3-Clause
 # Copyright the fgnav developers
-"""Gyroscope scale, misalignment and bias from rate-table segments (eq. 2).
+r"""Gyroscope scale, misalignment and bias from rate-table segments (eq. 2).
 
 For users with a single-axis rate table whose axis is vertical: the IMU is mounted with some
 axis along the table axis and turned at known constant rates, in both directions, over whole

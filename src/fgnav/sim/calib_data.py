@@ -437,8 +437,11 @@ def simulate_rate_table(
             w_true = sign * r * up_imu + C.transpose(0, 2, 1) @ w_ie
             f_true = C.transpose(0, 2, 1) @ np.array([0.0, 0.0, g])
             blocks.append((t0 + tt, f_true, w_true))
-            segs.append(RateSegment(t0, t0 + tt[-1], tuple(float(v) for v in sign * r * up_imu)))
-            t0 += tt[-1] + 10.0 / rate_hz
+            rv = sign * r * up_imu
+            segs.append(
+                RateSegment(t0, float(t0 + tt[-1]), (float(rv[0]), float(rv[1]), float(rv[2])))
+            )
+            t0 = float(t0 + tt[-1] + 10.0 / rate_hz)
     t = np.concatenate([b[0] for b in blocks])
     f = np.concatenate([b[1] for b in blocks])
     w = np.concatenate([b[2] for b in blocks])
