@@ -27,6 +27,7 @@ _COMMANDS: list[tuple[str, str]] = [
     ("fgnav.cli.rig", "rig"),
     ("fgnav.cli.importing", "inspect_cmd"),
     ("fgnav.cli.importing", "import_cmd"),
+    ("fgnav.cli.calib", "calib"),
 ]
 
 
