@@ -1,0 +1,418 @@
+# SPDX-License-Identifier: BSD-3-Clause
+# Copyright the fgnav developers
+"""Error-state EKF baseline (the ``ekf`` method); see ``docs/ekf.md``.
+
+Forward filter over the flight: strapdown mechanization of every IMU piece
+(:mod:`fgnav.ppk.strapdown`), the 15-state error covariance propagated once per step between
+aiding epochs with the summed increments, and loosely coupled updates from the measurement
+models shared with the factor graphs: GNSS position and velocity (lever arm), laser/radar range
+and, separately, azimuth/elevation (eq. 6 sigmas, azimuth wrapped), ZUPT at rest (the batch
+smoother's rule). Every update passes a chi-square gate on its innovation; rejections are
+counted per stream. Output: the state after the updates at every step end (every aiding epoch,
+plus fill epochs in gaps longer than ``max_step_s``), 1-sigma from ``P``.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.stats import chi2
+
+from fgnav._typing import FloatArray
+from fgnav.errors import SolverError
+from fgnav.frames import matrix2rpy, rpy2matrix, skew
+from fgnav.io.flight import Flight
+from fgnav.io.trajectory import Trajectory
+from fgnav.calib.align import propagate_attitude
+from fgnav.ppk.batch import align_flight, still_nodes
+from fgnav.ppk.imu import ImuSamples, NavEnvironment, pieces, prepare_imu
+from fgnav.ppk.measurements import GnssData, Measurements, collect
+from fgnav.ppk.models.gnss import GnssPositionModel, GnssVelocityModel
+from fgnav.ppk.models.ground import GroundAerModel
+from fgnav.ppk.solution import Method, Solution
+from fgnav.ppk.strapdown import N_STATES, P_, TH_, V_, ImuNoise, NavState, error_transition, propagate
+from fgnav.rig import Rig
+
+logger = logging.getLogger(__name__)
+
+_GNSS = -1  # source id of the GNSS stream in the event table (stations use their track index)
+
+
+@dataclass(frozen=True)
+class EkfOptions:
+    """Options of the EKF baseline.
+
+    Attributes:
+        gate_probability: chi-square gate: an update is rejected when its normalized innovation
+            squared exceeds the ``gate_probability`` quantile for its dimension (None: no gating).
+        reopen_gate_s: if a stream has rejected everything for this long, its next measurement
+            is accepted without gating (recovery from a wrong state) [s].
+        max_step_s: longest covariance step; gaps in the aiding get fill epochs [s].
+        zupt: zero-velocity updates at rest (rule of :func:`fgnav.ppk.batch.still_nodes`).
+        zupt_sigma: their 1-sigma [m/s].
+        min_attitude_sigma: floor of the initial attitude 1-sigma from the alignment [rad].
+        initial_velocity_sigma: initial velocity 1-sigma when GNSS has no velocity [m/s].
+    """
+
+    gate_probability: float | None = 0.999
+    reopen_gate_s: float = 10.0
+    max_step_s: float = 1.0
+    zupt: bool = True
+    zupt_sigma: float = 0.01
+    min_attitude_sigma: float = 1e-3
+    initial_velocity_sigma: float = 2.0
+
+
+def gnss_epoch_sigma(gnss: GnssData, rig: Rig) -> FloatArray:
+    """(N, 3) 1-sigma of one GNSS position error, white plus correlated, for gating [m].
+
+    :func:`fgnav.ppk.measurements.collect` inflates the sigma for the correlated component so
+    that estimates averaging many epochs stay honest (used as the update weight). One epoch's
+    innovation, however, spreads with the marginal ``sqrt(white^2 + correlated^2)``, so the gate
+    uses that: the inflation is taken back out.
+    """
+    cfg = rig.gnss
+    sc = np.asarray(cfg.sigma_pos_correlated, float)
+    if cfg.correlation_time_s <= 0 or not np.any(sc > 0):
+        return gnss.sigma_p
+    dt = float(np.median(np.diff(gnss.t_s))) if len(gnss.t_s) > 1 else 1.0
+    phi = math.exp(-dt / cfg.correlation_time_s)
+    white2 = np.maximum(gnss.sigma_p**2 - sc**2 * (1 + phi) / (1 - phi), 0.0)
+    return np.sqrt(white2 + sc**2)
+
+
+@dataclass
+class _Gate:
+    """Gating bookkeeping of one measurement stream.
+
+    Attributes:
+        name: stream name (``gnss_pos``, ``<station>_range`` ...).
+        used: updates applied.
+        rejected: updates rejected by the gate.
+        forced: updates accepted by the reopening rule.
+        run_start_s: epoch of the first rejection since the last accepted update, or None.
+        times: epochs of the rejections [s].
+    """
+
+    name: str
+    used: int = 0
+    rejected: int = 0
+    forced: int = 0
+    run_start_s: float | None = None
+    times: list[float] = field(default_factory=list)
+
+
+class _Filter:
+    """The filter's mutable core: nominal state, covariance, gated updates."""
+
+    def __init__(self, x: NavState, P: FloatArray, opts: EkfOptions) -> None:
+        self.x = x
+        self.P = P
+        self.opts = opts
+        self._thr = {m: (float(chi2.ppf(opts.gate_probability, m)) if opts.gate_probability else math.inf)
+                     for m in (1, 2, 3)}
+
+    def update(self, t_s: float, r: FloatArray, H: FloatArray, R_meas: FloatArray, gate: _Gate,
+               R_gate: FloatArray | None = None, *, gated: bool = True) -> bool:
+        """Gated EKF update with innovation ``r = z - h(x)`` (Joseph form, then error injection).
+
+        Args:
+            t_s: epoch [s].
+            r: (m,) innovation.
+            H: (m, 15) Jacobian of ``h`` w.r.t. the error state.
+            R_meas: (m, m) measurement covariance used for the update weight.
+            gate: the stream's bookkeeping.
+            R_gate: (m, m) covariance of one measurement's error for the gate (default ``R_meas``).
+            gated: apply the chi-square gate (ZUPTs come from a detector and are not gated).
+
+        Returns:
+            Whether the update was applied.
+        """
+        PHt = self.P @ H.T
+        HPH = H @ PHt
+        S_gate = HPH + (R_meas if R_gate is None else R_gate)
+        nis = float(r @ np.linalg.solve(S_gate, r))
+        if gated and nis > self._thr[len(r)]:
+            if gate.run_start_s is None:
+                gate.run_start_s = t_s
+            if t_s - gate.run_start_s <= self.opts.reopen_gate_s:
+                gate.rejected += 1
+                gate.times.append(t_s)
+                return False
+            gate.forced += 1
+            logger.warning("ekf: %s rejected every measurement since t=%.2f s; accepting one at t=%.2f s "
+                           "(NIS %.1f)", gate.name, gate.run_start_s, t_s, nis)
+        S = HPH + R_meas
+        K = np.linalg.solve(S, PHt.T).T
+        dx = K @ r
+        IKH = np.eye(N_STATES) - K @ H
+        P = IKH @ self.P @ IKH.T + K @ R_meas @ K.T
+        # attitude reset of the right perturbation: dtheta' = dtheta - dx_theta, to first order
+        # P_thth <- G P G^T with G = I - 1/2 [dx_theta]x
+        G = np.eye(N_STATES)
+        G[TH_, TH_] -= 0.5 * skew(dx[TH_])
+        self.P = G @ P @ G.T
+        self.P = 0.5 * (self.P + self.P.T)
+        self.x = self.x.corrected(dx)
+        gate.used += 1
+        gate.run_start_s = None
+        return True
+
+
+def _events(meas: Measurements, t_lo: float, t_hi: float) -> tuple[FloatArray, list[list[tuple[int, int]]]]:
+    """Unique aiding epochs in ``(t_lo, t_hi]`` and, per epoch, its (source, row) pairs."""
+    srcs, rows, ts = [], [], []
+    if meas.gnss is not None:
+        ts.append(meas.gnss.t_s)
+        srcs.append(np.full(len(meas.gnss.t_s), _GNSS))
+        rows.append(np.arange(len(meas.gnss.t_s)))
+    for k, tr in enumerate(meas.tracks):
+        ts.append(tr.t_s)
+        srcs.append(np.full(len(tr.t_s), k))
+        rows.append(np.arange(len(tr.t_s)))
+    t = np.concatenate(ts)
+    src = np.concatenate(srcs)
+    row = np.concatenate(rows)
+    keep = (t > t_lo) & (t <= t_hi)
+    t, src, row = t[keep], src[keep], row[keep]
+    order = np.lexsort((src, t))  # GNSS (-1) first within an epoch
+    t, src, row = t[order], src[order], row[order]
+    epochs, inverse = np.unique(t, return_inverse=True)
+    per: list[list[tuple[int, int]]] = [[] for _ in epochs]
+    for i, s, r in zip(inverse.tolist(), src.tolist(), row.tolist(), strict=True):
+        per[i].append((s, r))
+    return epochs, per
+
+
+def relevel(imu: ImuSamples, meas: Measurements, rig: Rig, env: NavEnvironment, R_align: FloatArray,
+            t_align_s: float, sigma_rpy: FloatArray) -> tuple[FloatArray, float, FloatArray, tuple[str, ...]]:
+    """Roll and pitch again over the first span at rest confirmed by GNSS speed.
+
+    The coarse alignment levels over the first still segment of the IMU record; a vibration-free
+    IMU cannot tell rest from a steady straight acceleration, so that segment can run into the
+    take-off (on the paper flight: 41.6 s instead of 30 s, a 2.4 deg pitch error). The batch
+    smoother's rest rule (:func:`fgnav.ppk.batch.still_nodes`, which also asks the GNSS speed)
+    picks the samples; the heading of the alignment is kept. Without such samples the alignment
+    is returned unchanged.
+
+    Returns:
+        ``(enu_R_body, t_s, sigma_rpy [rad], notes)``.
+    """
+    rest = still_nodes(imu, imu.t_s, rig, meas)
+    if len(rest) < 2:
+        return R_align, t_align_s, sigma_rpy, ()
+    run_end = np.flatnonzero(np.diff(rest) > 1)
+    i0, i1 = int(rest[0]), int(rest[run_end[0]] if len(run_end) else rest[-1])
+    if i1 - i0 < 10:
+        return R_align, t_align_s, sigma_rpy, ()
+    f = imu.accel_body[i0:i1 + 1].mean(axis=0)
+    roll = math.atan2(f[1], f[2])
+    pitch = math.atan2(-f[0], math.hypot(f[1], f[2]))
+    t_end = float(imu.t_s[i1])
+    R_at = propagate_attitude(imu.t_s, imu.gyro_body, t_align_s, t_end, R_align, env.omega_ie_enu)
+    yaw = float(matrix2rpy(R_at)[2])
+    dur = max(t_end - float(imu.t_s[i0]), 1e-3)
+    sig_level = math.hypot(rig.imu.accelerometer_noise_density / math.sqrt(dur), rig.imu.accel_bias_sigma) / env.gravity
+    R = rpy2matrix(roll, pitch, yaw)
+    d = np.degrees(matrix2rpy(R) - matrix2rpy(R_at))
+    note = (f"ekf levelling: rest confirmed by GNSS speed {imu.t_s[i0]:.1f}-{t_end:.1f} s; roll/pitch changed by "
+            f"{d[0]:.3f}/{d[1]:.3f} deg from the coarse alignment")
+    logger.info(note)
+    return R, t_end, np.array([sig_level, sig_level, sigma_rpy[2]]), (note,)
+
+
+def _initial(imu: ImuSamples, meas: Measurements, rig: Rig, env: NavEnvironment, opts: EkfOptions
+             ) -> tuple[float, NavState, FloatArray, tuple[str, ...]]:
+    """Start epoch (first GNSS fix), state and covariance from the coarse alignment and the fix."""
+    g = meas.gnss
+    if g is None or not len(g.t_s):
+        raise SolverError("ekf: the flight has no GNSS fix to start from")
+    j0 = int(np.searchsorted(g.t_s, imu.t_s[0], side="right"))
+    if j0 >= len(g.t_s):
+        raise SolverError("ekf: no GNSS fix inside the IMU record")
+    t0 = float(g.t_s[j0])
+    align = align_flight(imu, meas, rig, env, at_end=False)
+    R_al, t_al, sig_a, notes = relevel(imu, meas, rig, env, align.enu_R_body, align.t_s,
+                                       np.asarray(align.sigma_rpy, float))
+    R0 = propagate_attitude(imu.t_s, imu.gyro_body, t_al, t0, R_al, env.omega_ie_enu)
+    lever = np.array(rig.gnss.lever_arm, float)
+    p0 = g.enu_p[j0] - R0 @ lever
+    sig_v = np.full(3, opts.initial_velocity_sigma)
+    v0 = np.zeros(3)
+    if g.enu_v is not None and g.sigma_v is not None:
+        w_nb = imu.gyro_body[imu.interval_index(np.array([t0]))[0]] - R0.T @ env.omega_ie_enu
+        v0 = g.enu_v[j0] - R0 @ np.cross(w_nb, lever)
+        sig_v = g.sigma_v[j0]
+    sig_a = np.maximum(sig_a, opts.min_attitude_sigma)
+    P0 = np.diag(np.concatenate([gnss_epoch_sigma(g, rig)[j0], sig_v, sig_a,
+                                 np.full(3, rig.imu.accel_bias_sigma), np.full(3, rig.imu.gyro_bias_sigma)]) ** 2)
+    x0 = NavState(enu_p=p0, enu_v=v0, enu_R_body=R0, bias_acc=np.zeros(3), bias_gyro=np.zeros(3))
+    return t0, x0, P0, align.notes + notes
+
+
+def solve_ekf(flight: Flight, rig: Rig, options: EkfOptions | None = None) -> Solution:
+    """Filter the flight forward with the error-state EKF.
+
+    Args:
+        flight: the flight (raw IMU; the rig is applied here).
+        rig: the sensor rig.
+        options: EKF options (None: defaults).
+
+    Returns:
+        The solution at every step end (aiding epochs and fill epochs), with 1-sigma from the
+        covariance, timings and per-stream counts of used/rejected updates.
+
+    Raises:
+        SolverError: if the flight has no GNSS to start from or no aiding inside the IMU record.
+    """
+    opts = options or EkfOptions()
+    timings: dict[str, float] = {}
+    t_start = time.perf_counter()
+    imu = prepare_imu(flight, rig, rotation_compensation=False)  # the mechanization compensates per piece
+    meas = collect(flight, rig)
+    env = NavEnvironment.at(meas.origin, earth_rotation=rig.imu.earth_rotation)
+    timings["load"] = time.perf_counter() - t_start
+
+    t1 = time.perf_counter()
+    t0, x0, P0, align_notes = _initial(imu, meas, rig, env, opts)
+    epochs, per_epoch = _events(meas, t0, float(imu.t_s[-1]))
+    if not len(epochs):
+        raise SolverError("ekf: no aiding measurement after the first GNSS fix")
+    nodes = np.concatenate([[t0], epochs])
+    gaps = np.flatnonzero(np.diff(nodes) > opts.max_step_s)
+    if len(gaps):
+        fills = [np.linspace(nodes[i], nodes[i + 1], int(np.ceil((nodes[i + 1] - nodes[i]) / opts.max_step_s)) + 1)
+                 [1:-1] for i in gaps]
+        nodes = np.unique(np.concatenate([nodes, *fills]))
+    node_events: list[list[tuple[int, int]]] = [[] for _ in nodes]
+    for e, lst in zip(np.searchsorted(nodes, epochs).tolist(), per_epoch, strict=True):
+        node_events[e] = lst
+    idx, dt, node_end = pieces(imu, nodes)
+    ends = np.flatnonzero(node_end >= 0)
+    starts = np.concatenate([[0], ends[:-1] + 1])
+    zupt = np.zeros(len(nodes), bool)
+    if opts.zupt:
+        zupt[still_nodes(imu, nodes, rig, meas)] = True
+    timings["setup"] = time.perf_counter() - t1
+
+    t2 = time.perf_counter()
+    out, diag = _run(imu, meas, rig, env, opts, x0, P0, nodes, node_events, idx, dt, starts, ends, zupt)
+    timings["filter"] = time.perf_counter() - t2
+    timings["total"] = time.perf_counter() - t_start
+    logger.info("ekf: %d epochs in %.2f s; %s", len(nodes), timings["filter"],
+                ", ".join(f"{k}={v}" for k, v in diag.items() if k.endswith("_rejected") and v))
+    traj = Trajectory(
+        t_s=nodes, enu_p=out["p"], enu_v=out["v"], rpy=matrix2rpy(out["R"]), origin=meas.origin,
+        sigma_p=out["sp"], sigma_v=out["sv"], sigma_att=out["sa"],
+        extra={"bax": out["b"][:, 0], "bay": out["b"][:, 1], "baz": out["b"][:, 2], "bgx": out["b"][:, 3],
+               "bgy": out["b"][:, 4], "bgz": out["b"][:, 5], "n_updates": out["n_upd"]},
+        meta={"method": Method.EKF.value, "options": _opts_text(opts),
+              "notes": "; ".join(meas.notes + align_notes)})
+    return Solution(trajectory=traj, method=Method.EKF, timings_s=timings, diagnostics=diag)
+
+
+def _run(imu: ImuSamples, meas: Measurements, rig: Rig, env: NavEnvironment, opts: EkfOptions, x0: NavState,
+         P0: FloatArray, nodes: FloatArray, node_events: list[list[tuple[int, int]]], idx: np.ndarray,
+         dt: FloatArray, starts: np.ndarray, ends: np.ndarray, zupt: np.ndarray
+         ) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The filter loop: propagate to each node, apply its updates, record."""
+    n = len(nodes)
+    flt = _Filter(x0, P0, opts)
+    noise = ImuNoise.from_densities(rig.imu.accelerometer_noise_density, rig.imu.gyroscope_noise_density,
+                                    rig.imu.accelerometer_random_walk, rig.imu.gyroscope_random_walk)
+    Qc = noise.matrix()
+    acc, gyr = imu.accel_body, imu.gyro_body
+    g = meas.gnss
+    lever = np.array(rig.gnss.lever_arm, float)
+    pos_model, vel_model = GnssPositionModel(lever), GnssVelocityModel(lever)
+    gnss_R = gnss_gate = None
+    if g is not None:
+        gnss_R = g.sigma_p**2
+        gnss_gate = gnss_epoch_sigma(g, rig) ** 2
+    names = ["gnss_pos", "gnss_vel", "zupt"] + [f"{tr.model.station_id}_{c}" for tr in meas.tracks
+                                                for c in ("range", "angles")]
+    gates = {name: _Gate(name) for name in names}
+    w_ie = env.omega_ie_enu
+    out: dict[str, Any] = {k: np.empty((n, 3)) for k in ("p", "v", "sp", "sv", "sa")}
+    out["R"] = np.empty((n, 3, 3))
+    out["b"] = np.empty((n, 6))
+    out["n_upd"] = np.zeros(n, int)
+
+    def record(i: int) -> None:
+        x, P = flt.x, flt.P
+        out["p"][i], out["v"][i], out["R"][i] = x.enu_p, x.enu_v, x.enu_R_body
+        out["b"][i, :3], out["b"][i, 3:] = x.bias_acc, x.bias_gyro
+        d = np.sqrt(np.diag(P))
+        out["sp"][i], out["sv"][i], out["sa"][i] = d[P_], d[V_], d[TH_]
+
+    record(0)
+    for i in range(1, n):
+        s, e = int(starts[i - 1]), int(ends[i - 1]) + 1
+        R_a = flt.x.enu_R_body
+        k = idx[s:e]
+        flt.x, inc = propagate(flt.x, acc[k], gyr[k], dt[s:e], gravity=env.gravity, omega_ie_enu=w_ie)
+        Phi, Qd = error_transition(inc, R_a, flt.x.enu_R_body, w_ie, Qc)
+        flt.P = Phi @ flt.P @ Phi.T + Qd
+        t = float(nodes[i])
+        used = 0
+        for src, row in node_events[i]:
+            x = flt.x
+            if src == _GNSS:
+                assert g is not None and gnss_R is not None and gnss_gate is not None
+                H = np.zeros((3, N_STATES))
+                H[:, P_], H[:, TH_] = pos_model.jacobian(x.enu_p, x.enu_R_body)
+                r = g.enu_p[row] - pos_model.predict(x.enu_p, x.enu_R_body)
+                used += flt.update(t, r, H, np.diag(gnss_R[row]), gates["gnss_pos"], np.diag(gnss_gate[row]))
+                if g.enu_v is not None and g.sigma_v is not None:
+                    x = flt.x
+                    w_nb = gyr[int(k[-1])] - x.bias_gyro - x.enu_R_body.T @ w_ie
+                    H = np.zeros((3, N_STATES))
+                    H[:, V_], H[:, TH_] = vel_model.jacobian(x.enu_R_body, w_nb)
+                    r = g.enu_v[row] - vel_model.predict(x.enu_v, x.enu_R_body, w_nb)
+                    used += flt.update(t, r, H, np.diag(g.sigma_v[row] ** 2), gates["gnss_vel"])
+            else:
+                tr = meas.tracks[src]
+                used += _station_update(flt, t, tr.model, tr.z[row], tr.sigma[row], gates)
+        if zupt[i]:
+            H = np.zeros((3, N_STATES))
+            H[:, V_] = np.eye(3)
+            used += flt.update(t, -flt.x.enu_v, H, np.eye(3) * opts.zupt_sigma**2, gates["zupt"], gated=False)
+        out["n_upd"][i] = used
+        record(i)
+    diag: dict[str, Any] = {"epochs": n, "zupt_epochs": int(zupt.sum()),
+                            "gate_probability": opts.gate_probability}
+    rejected_t: dict[str, list[float]] = {}
+    for name, gt in gates.items():
+        diag[f"{name}_used"] = gt.used
+        diag[f"{name}_rejected"] = gt.rejected
+        if gt.forced:
+            diag[f"{name}_forced"] = gt.forced
+        rejected_t[name] = gt.times
+    diag["rejected_t_s"] = rejected_t
+    return out, diag
+
+
+def _station_update(flt: _Filter, t: float, model: GroundAerModel, z: FloatArray, sigma: FloatArray,
+                    gates: dict[str, _Gate]) -> int:
+    """Range update, then (re-linearized) azimuth/elevation update; each gated on its own."""
+    used = 0
+    for rows, name in ((slice(0, 1), "range"), (slice(1, 3), "angles")):
+        x = flt.x
+        H = np.zeros((3, N_STATES))
+        H[:, P_], H[:, TH_] = model.jacobian(x.enu_p, x.enu_R_body)
+        r = -model.residual(model.predict(x.enu_p, x.enu_R_body), z)
+        used += flt.update(t, r[rows], H[rows], np.diag(sigma[rows] ** 2), gates[f"{model.station_id}_{name}"])
+    return used
+
+
+def _opts_text(opts: EkfOptions) -> str:
+    return (f"gate_probability={opts.gate_probability}, max_step_s={opts.max_step_s}, zupt={opts.zupt}, "
+            f"zupt_sigma={opts.zupt_sigma}")
+
+
+__all__ = ["EkfOptions", "gnss_epoch_sigma", "solve_ekf"]

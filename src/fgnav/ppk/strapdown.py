@@ -1,0 +1,268 @@
+# SPDX-License-Identifier: BSD-3-Clause
+# Copyright the fgnav developers
+"""Strapdown mechanization in the local ENU frame and the error-state transition of the EKF.
+
+Mechanization (the simulator's model, :func:`fgnav.sim.trajectory.imu_from_attitude_velocity`):
+
+.. math::
+    \\dot R = R\\,[\\omega_{ib}^b - b_g]_\\times - [\\omega_{ie}]_\\times R, \\qquad
+    \\dot v = R\\,(f^b - b_a) + g - 2\\,\\omega_{ie} \\times v, \\qquad \\dot p = v
+
+with ``R = enu_R_body``, gravity ``g = [0, 0, -gravity]`` and the Earth rate ``omega_ie`` in ENU.
+Each IMU piece (a sample, or the part of it up to an aiding epoch) has constant rates, so the
+attitude is exact, ``R_j = Exp(-omega_ie tau_j) R_a prod Exp(w_k dt_k)``; the specific force
+gets the first-order rotation compensation ``f + 1/2 (w dt) x f`` of the piece (an interval
+average rotating with the body); Coriolis uses the mid-piece velocity.
+
+Error state (15, in this order): ENU position [m], ENU velocity [m/s], attitude error ``dtheta``
+as a body-frame right perturbation ``R_true = R Exp(dtheta)`` [rad], accelerometer bias
+[m/s^2], gyro bias [rad/s] (the measurement models' Jacobians use the same perturbation).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from fgnav._typing import Array3, FloatArray, Mat3, Vec3
+from fgnav.frames import skew
+
+N_STATES = 15
+P_, V_, TH_, BA_, BG_ = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12), slice(12, 15)
+_I3 = np.eye(3)
+
+
+def hat(v: Array3) -> FloatArray:
+    """(N, 3) vectors to (N, 3, 3) cross-product matrices."""
+    out = np.zeros((len(v), 3, 3))
+    out[:, 0, 1], out[:, 0, 2] = -v[:, 2], v[:, 1]
+    out[:, 1, 0], out[:, 1, 2] = v[:, 2], -v[:, 0]
+    out[:, 2, 0], out[:, 2, 1] = -v[:, 1], v[:, 0]
+    return out
+
+
+def cross_rows(a: Array3, b: Array3) -> Array3:
+    """Row-wise cross product of (N, 3) arrays (``np.cross`` has a large per-call overhead)."""
+    out = np.empty_like(a)
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
+
+
+def exp_so3(phi: Array3) -> FloatArray:
+    """Rodrigues' formula, vectorized: (N, 3) rotation vectors [rad] to (N, 3, 3) matrices.
+
+    ``Exp(phi) = (1 - b th^2) I + a [phi]x + b phi phi^T`` with ``a = sin(th)/th`` and
+    ``b = (1 - cos(th))/th^2`` (Taylor series below 0.05 rad, exact to 1e-14).
+    """
+    th2 = np.einsum("ni,ni->n", phi, phi)
+    if th2.max(initial=0.0) < 2.5e-3:
+        a = 1.0 - th2 / 6.0 * (1.0 - th2 / 20.0)
+        b = 0.5 - th2 / 24.0 * (1.0 - th2 / 30.0)
+    else:
+        th = np.sqrt(th2)
+        safe = np.where(th < 1e-6, 1.0, th)
+        a = np.where(th < 1e-6, 1.0 - th2 / 6.0, np.sin(safe) / safe)
+        b = np.where(th < 1e-6, 0.5 - th2 / 24.0, (1.0 - np.cos(safe)) / (safe * safe))
+    out = (b[:, None, None] * phi[:, :, None]) * phi[:, None, :]
+    d = 1.0 - b * th2
+    ax, ay, az = a * phi[:, 0], a * phi[:, 1], a * phi[:, 2]
+    out[:, 0, 0] += d
+    out[:, 1, 1] += d
+    out[:, 2, 2] += d
+    out[:, 0, 1] -= az
+    out[:, 1, 0] += az
+    out[:, 0, 2] += ay
+    out[:, 2, 0] -= ay
+    out[:, 1, 2] -= ax
+    out[:, 2, 1] += ax
+    return out
+
+
+def prefix_products(M: FloatArray) -> FloatArray:
+    """(N, 3, 3) running products ``M_0 M_1 ... M_j`` (Hillis-Steele scan: log2(N) batched steps)."""
+    C = M.copy()
+    shift = 1
+    while shift < len(C):
+        C[shift:] = C[:-shift] @ C[shift:]
+        shift *= 2
+    return C
+
+
+def exp3(phi: Vec3) -> Mat3:
+    """Rodrigues' formula for one rotation vector [rad]."""
+    th = math.sqrt(float(phi @ phi))
+    K = skew(phi)
+    if th < 1e-6:
+        return _I3 + K + 0.5 * (K @ K)
+    return _I3 + math.sin(th) / th * K + (1.0 - math.cos(th)) / (th * th) * (K @ K)
+
+
+@dataclass(frozen=True)
+class NavState:
+    """Nominal navigation state of the IMU reference point.
+
+    Attributes:
+        enu_p: position in ENU [m] (3,).
+        enu_v: velocity in ENU [m/s] (3,).
+        enu_R_body: attitude (3, 3).
+        bias_acc: accelerometer bias, body frame [m/s^2] (3,).
+        bias_gyro: gyro bias, body frame [rad/s] (3,).
+    """
+
+    enu_p: Vec3
+    enu_v: Vec3
+    enu_R_body: Mat3
+    bias_acc: Vec3
+    bias_gyro: Vec3
+
+    def corrected(self, dx: FloatArray) -> NavState:
+        """The state with the error estimate ``dx`` (15,) injected (attitude: ``R Exp(dtheta)``)."""
+        return NavState(enu_p=self.enu_p + dx[P_], enu_v=self.enu_v + dx[V_],
+                        enu_R_body=self.enu_R_body @ exp3(dx[TH_]), bias_acc=self.bias_acc + dx[BA_],
+                        bias_gyro=self.bias_gyro + dx[BG_])
+
+
+@dataclass(frozen=True)
+class Increment:
+    """What the covariance step needs from a mean propagation over ``dt_s``.
+
+    Attributes:
+        dt_s: length of the step [s].
+        sum_R_dt: ``int enu_R_body dt`` [s] (3, 3).
+        sum_f_dt: ``int enu_R_body f dt``, velocity change from specific force [m/s] (3,).
+    """
+
+    dt_s: float
+    sum_R_dt: Mat3
+    sum_f_dt: Vec3
+
+
+def propagate(state: NavState, accel_body: Array3, gyro_body: Array3, dt_s: FloatArray, *, gravity: float,
+              omega_ie_enu: Vec3) -> tuple[NavState, Increment]:
+    """Propagate the nominal state over consecutive IMU pieces.
+
+    Args:
+        state: state at the start.
+        accel_body: (M, 3) calibrated specific force of each piece's sample, FLU [m/s^2].
+        gyro_body: (M, 3) calibrated angular rate of each piece's sample, FLU [rad/s].
+        dt_s: (M,) piece lengths [s].
+        gravity: local gravity magnitude [m/s^2].
+        omega_ie_enu: Earth rate in ENU [rad/s] (3,).
+
+    Returns:
+        The state at the end and the step's :class:`Increment`.
+    """
+    m = len(dt_s)
+    w = gyro_body - state.bias_gyro
+    th = w * dt_s[:, None]
+    f = accel_body - state.bias_acc
+    f = f + 0.5 * cross_rows(th, f)
+    dR = exp_so3(th)
+    C = np.empty((m + 1, 3, 3))
+    C[0] = _I3
+    C[1:] = prefix_products(dR)
+    tau = np.concatenate([[0.0], np.cumsum(dt_s)])
+    RC = state.enu_R_body[None] @ C
+    # Earth rotation: exact at the end; first order inside the step (|omega_ie tau| < 1e-4 rad)
+    R = RC - tau[:, None, None] * (skew(omega_ie_enu)[None] @ RC)
+    R[-1] = exp3(-tau[-1] * omega_ie_enu) @ RC[-1]
+    R0 = R[:-1]
+    f_dt = np.einsum("nij,nj->ni", R0, f) * dt_s[:, None]
+    g_dt = np.outer(dt_s, [0.0, 0.0, -gravity])
+    dv0 = f_dt + g_dt
+    v0 = state.enu_v + np.cumsum(dv0, axis=0) - dv0  # velocity at the start of each piece (no Coriolis)
+    dv = dv0 - 2.0 * ((v0 + 0.5 * dv0) @ skew(omega_ie_enu).T) * dt_s[:, None]
+    v_end = state.enu_v + dv.sum(axis=0)
+    v_start = state.enu_v + np.cumsum(dv, axis=0) - dv
+    dp = (v_start + 0.5 * dv) * dt_s[:, None]
+    new = NavState(enu_p=state.enu_p + dp.sum(axis=0), enu_v=v_end, enu_R_body=R[-1], bias_acc=state.bias_acc,
+                   bias_gyro=state.bias_gyro)
+    inc = Increment(dt_s=float(tau[-1]), sum_R_dt=np.einsum("nij,n->ij", R0, dt_s), sum_f_dt=f_dt.sum(axis=0))
+    return new, inc
+
+
+@dataclass(frozen=True)
+class ImuNoise:
+    """Continuous-time white-noise spectral densities (Kalibr-style parameters squared).
+
+    Attributes:
+        accel: accelerometer noise PSD [(m/s^2)^2/Hz].
+        gyro: gyro noise PSD [(rad/s)^2/Hz].
+        accel_bias: accelerometer bias random-walk PSD [(m/s^3)^2/Hz].
+        gyro_bias: gyro bias random-walk PSD [(rad/s^2)^2/Hz].
+    """
+
+    accel: float
+    gyro: float
+    accel_bias: float
+    gyro_bias: float
+
+    @classmethod
+    def from_densities(cls, accelerometer_noise_density: float, gyroscope_noise_density: float,
+                       accelerometer_random_walk: float, gyroscope_random_walk: float) -> ImuNoise:
+        """From the rig's densities [m/s^2/sqrt(Hz)], [rad/s/sqrt(Hz)], [m/s^3/sqrt(Hz)], [rad/s^2/sqrt(Hz)]."""
+        return cls(accelerometer_noise_density**2, gyroscope_noise_density**2, accelerometer_random_walk**2,
+                   gyroscope_random_walk**2)
+
+    def matrix(self) -> FloatArray:
+        """Continuous process-noise matrix ``G Qc G^T`` (15, 15) in error-state order."""
+        q = np.zeros(N_STATES)
+        q[V_], q[TH_], q[BA_], q[BG_] = self.accel, self.gyro, self.accel_bias, self.gyro_bias
+        return np.diag(q)
+
+
+_FACT = (1.0, 1.0, 2.0, 6.0)
+
+
+def error_transition(inc: Increment, R_start: Mat3, R_end: Mat3, omega_ie_enu: Vec3, Qc: FloatArray
+                     ) -> tuple[FloatArray, FloatArray]:
+    """Discrete transition ``Phi`` and process noise ``Q_d`` of the error state over one step.
+
+    The continuous error dynamics are written with the attitude error in ENU, ``psi = R dtheta``,
+    where they are simplest (``F``: ``dp' = dv``, ``dv' = -[f_n]x psi - R dba - 2[w_ie]x dv``,
+    ``psi' = -[w_ie]x psi - R dbg``), with ``f_n`` and ``R`` averaged over the step from the
+    summed increments. This ``F`` is nilpotent apart from the tiny Earth-rate terms, so the
+    cubic series ``Phi = sum_i F^i dt^i / i!`` is exact and ``Q_d = int Phi(s) Qc Phi(s)^T ds =
+    sum_ij F^i Qc F^T^j dt^(i+j+1) / ((i+j+1) i! j!)`` is the exact discretization (Van Loan)
+    of the averaged system. Both are then expressed in the body-frame attitude error,
+    ``dtheta = R^T psi``, at the step's start and end.
+
+    Args:
+        inc: the step's increments from :func:`propagate`.
+        R_start: attitude at the start of the step (3, 3).
+        R_end: attitude at the end (3, 3).
+        omega_ie_enu: Earth rate [rad/s] (3,).
+        Qc: continuous process noise (15, 15) from :meth:`ImuNoise.matrix`.
+
+    Returns:
+        ``(Phi, Q_d)``, each (15, 15).
+    """
+    dt = inc.dt_s
+    R_avg = inc.sum_R_dt / dt
+    Om = skew(omega_ie_enu)
+    F = np.zeros((N_STATES, N_STATES))
+    F[P_, V_] = _I3
+    F[V_, V_] = -2.0 * Om
+    F[V_, TH_] = -skew(inc.sum_f_dt / dt)
+    F[V_, BA_] = -R_avg
+    F[TH_, TH_] = -Om
+    F[TH_, BG_] = -R_avg
+    Fp = [np.eye(N_STATES), F * dt]
+    Fp.append(Fp[1] @ Fp[1])
+    Fp.append(Fp[2] @ Fp[1])
+    Phi = Fp[0] + Fp[1] + Fp[2] / 2.0 + Fp[3] / 6.0
+    Qd = np.zeros((N_STATES, N_STATES))
+    for i in range(4):
+        A = Fp[i] @ Qc
+        for j in range(4):
+            Qd += (A @ Fp[j].T) * (dt / ((i + j + 1) * _FACT[i] * _FACT[j]))
+    # nav-frame attitude error -> body frame at the ends: x_nav = T x_body, T = diag(I, I, R, I, I)
+    Phi[:, TH_] = Phi[:, TH_] @ R_start
+    Phi[TH_, :] = R_end.T @ Phi[TH_, :]
+    Qd[:, TH_] = Qd[:, TH_] @ R_end
+    Qd[TH_, :] = R_end.T @ Qd[TH_, :]
+    return Phi, 0.5 * (Qd + Qd.T)
