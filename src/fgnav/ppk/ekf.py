@@ -28,14 +28,23 @@ from fgnav.errors import SolverError
 from fgnav.frames import matrix2rpy, rpy2matrix, skew
 from fgnav.io.flight import Flight
 from fgnav.io.trajectory import Trajectory
-from fgnav.calib.align import propagate_attitude
 from fgnav.ppk.batch import align_flight, still_nodes
 from fgnav.ppk.imu import ImuSamples, NavEnvironment, pieces, prepare_imu
 from fgnav.ppk.measurements import GnssData, Measurements, collect
 from fgnav.ppk.models.gnss import GnssPositionModel, GnssVelocityModel
 from fgnav.ppk.models.ground import GroundAerModel
 from fgnav.ppk.solution import Method, Solution
-from fgnav.ppk.strapdown import N_STATES, P_, TH_, V_, ImuNoise, NavState, error_transition, propagate
+from fgnav.ppk.strapdown import (
+    N_STATES,
+    P_,
+    TH_,
+    V_,
+    ImuNoise,
+    NavState,
+    carry_attitude,
+    error_transition,
+    propagate,
+)
 from fgnav.rig import Rig
 
 logger = logging.getLogger(__name__)
@@ -114,6 +123,7 @@ class _Filter:
         self.x = x
         self.P = P
         self.opts = opts
+        self._eye = np.eye(N_STATES)
         self._thr = {m: (float(chi2.ppf(opts.gate_probability, m)) if opts.gate_probability else math.inf)
                      for m in (1, 2, 3)}
 
@@ -135,8 +145,8 @@ class _Filter:
         """
         PHt = self.P @ H.T
         HPH = H @ PHt
-        S_gate = HPH + (R_meas if R_gate is None else R_gate)
-        nis = float(r @ np.linalg.solve(S_gate, r))
+        S_inv = np.linalg.inv(HPH + R_meas)
+        nis = float(r @ (S_inv if R_gate is None else np.linalg.inv(HPH + R_gate)) @ r)
         if gated and nis > self._thr[len(r)]:
             if gate.run_start_s is None:
                 gate.run_start_s = t_s
@@ -147,17 +157,16 @@ class _Filter:
             gate.forced += 1
             logger.warning("ekf: %s rejected every measurement since t=%.2f s; accepting one at t=%.2f s "
                            "(NIS %.1f)", gate.name, gate.run_start_s, t_s, nis)
-        S = HPH + R_meas
-        K = np.linalg.solve(S, PHt.T).T
+        K = PHt @ S_inv
         dx = K @ r
-        IKH = np.eye(N_STATES) - K @ H
+        IKH = self._eye - K @ H
         P = IKH @ self.P @ IKH.T + K @ R_meas @ K.T
-        # attitude reset of the right perturbation: dtheta' = dtheta - dx_theta, to first order
-        # P_thth <- G P G^T with G = I - 1/2 [dx_theta]x
-        G = np.eye(N_STATES)
-        G[TH_, TH_] -= 0.5 * skew(dx[TH_])
-        self.P = G @ P @ G.T
-        self.P = 0.5 * (self.P + self.P.T)
+        # reset of the right attitude perturbation after injection (first order):
+        # P <- G P G^T with G = I - 1/2 [dx_theta]x on the attitude block
+        G3 = np.eye(3) - 0.5 * skew(dx[TH_])
+        P[TH_, :] = G3 @ P[TH_, :]
+        P[:, TH_] = P[:, TH_] @ G3.T
+        self.P = 0.5 * (P + P.T)
         self.x = self.x.corrected(dx)
         gate.used += 1
         gate.run_start_s = None
@@ -214,7 +223,7 @@ def relevel(imu: ImuSamples, meas: Measurements, rig: Rig, env: NavEnvironment, 
     roll = math.atan2(f[1], f[2])
     pitch = math.atan2(-f[0], math.hypot(f[1], f[2]))
     t_end = float(imu.t_s[i1])
-    R_at = propagate_attitude(imu.t_s, imu.gyro_body, t_align_s, t_end, R_align, env.omega_ie_enu)
+    R_at = carry_attitude(imu.t_s, imu.gyro_body, t_align_s, t_end, R_align, env.omega_ie_enu)
     yaw = float(matrix2rpy(R_at)[2])
     dur = max(t_end - float(imu.t_s[i0]), 1e-3)
     sig_level = math.hypot(rig.imu.accelerometer_noise_density / math.sqrt(dur), rig.imu.accel_bias_sigma) / env.gravity
@@ -239,7 +248,7 @@ def _initial(imu: ImuSamples, meas: Measurements, rig: Rig, env: NavEnvironment,
     align = align_flight(imu, meas, rig, env, at_end=False)
     R_al, t_al, sig_a, notes = relevel(imu, meas, rig, env, align.enu_R_body, align.t_s,
                                        np.asarray(align.sigma_rpy, float))
-    R0 = propagate_attitude(imu.t_s, imu.gyro_body, t_al, t0, R_al, env.omega_ie_enu)
+    R0 = carry_attitude(imu.t_s, imu.gyro_body, t_al, t0, R_al, env.omega_ie_enu)
     lever = np.array(rig.gnss.lever_arm, float)
     p0 = g.enu_p[j0] - R0 @ lever
     sig_v = np.full(3, opts.initial_velocity_sigma)

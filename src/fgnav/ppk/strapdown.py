@@ -185,6 +185,36 @@ def propagate(state: NavState, accel_body: Array3, gyro_body: Array3, dt_s: Floa
     return new, inc
 
 
+def carry_attitude(t_s: FloatArray, gyro_body: Array3, t_from: float, t_to: float, enu_R_body: Mat3,
+                   omega_ie_enu: Vec3) -> Mat3:
+    """Carry an attitude from ``t_from`` to ``t_to`` (either direction) with the gyros, vectorized.
+
+    Same result as :func:`fgnav.calib.align.propagate_attitude` (whole samples between the
+    interval indices, Earth rate removed), computed with one prefix product instead of a
+    per-sample loop.
+
+    Args:
+        t_s: (N,) IMU stamps [s].
+        gyro_body: (N, 3) calibrated angular rate [rad/s].
+        t_from: epoch of ``enu_R_body`` [s].
+        t_to: target epoch [s].
+        enu_R_body: attitude at ``t_from`` (3, 3).
+        omega_ie_enu: Earth rate in ENU [rad/s].
+    """
+    n = len(t_s)
+    i_from = int(np.clip(np.searchsorted(t_s, t_from), 0, n - 1))
+    i_to = int(np.clip(np.searchsorted(t_s, t_to), 0, n - 1))
+    lo, hi = sorted((i_from, i_to))
+    if hi == lo:
+        return enu_R_body
+    dt = t_s[lo + 1:hi + 1] - t_s[lo:hi]
+    C = prefix_products(exp_so3(gyro_body[lo + 1:hi + 1] * dt[:, None]))[-1]
+    E = exp3(-float(dt.sum()) * omega_ie_enu)
+    if i_to > i_from:  # R_to = Exp(-w_ie T) R_from C
+        return E @ enu_R_body @ C
+    return E.T @ enu_R_body @ C.T  # R_from = E R_to C  =>  R_to = E^T R_from C^T
+
+
 @dataclass(frozen=True)
 class ImuNoise:
     """Continuous-time white-noise spectral densities (Kalibr-style parameters squared).
@@ -215,7 +245,9 @@ class ImuNoise:
         return np.diag(q)
 
 
-_FACT = (1.0, 1.0, 2.0, 6.0)
+_FACT = np.array([1.0, 1.0, 2.0, 6.0])
+_PHI_COEF = 1.0 / _FACT
+_Q_COEF = 1.0 / ((np.arange(4)[:, None] + np.arange(4)[None] + 1) * _FACT[:, None] * _FACT[None])
 
 
 def error_transition(inc: Increment, R_start: Mat3, R_end: Mat3, omega_ie_enu: Vec3, Qc: FloatArray
@@ -236,7 +268,7 @@ def error_transition(inc: Increment, R_start: Mat3, R_end: Mat3, omega_ie_enu: V
         R_start: attitude at the start of the step (3, 3).
         R_end: attitude at the end (3, 3).
         omega_ie_enu: Earth rate [rad/s] (3,).
-        Qc: continuous process noise (15, 15) from :meth:`ImuNoise.matrix`.
+        Qc: continuous process noise (15, 15), diagonal, from :meth:`ImuNoise.matrix`.
 
     Returns:
         ``(Phi, Q_d)``, each (15, 15).
@@ -251,15 +283,12 @@ def error_transition(inc: Increment, R_start: Mat3, R_end: Mat3, omega_ie_enu: V
     F[V_, BA_] = -R_avg
     F[TH_, TH_] = -Om
     F[TH_, BG_] = -R_avg
-    Fp = [np.eye(N_STATES), F * dt]
-    Fp.append(Fp[1] @ Fp[1])
-    Fp.append(Fp[2] @ Fp[1])
-    Phi = Fp[0] + Fp[1] + Fp[2] / 2.0 + Fp[3] / 6.0
-    Qd = np.zeros((N_STATES, N_STATES))
-    for i in range(4):
-        A = Fp[i] @ Qc
-        for j in range(4):
-            Qd += (A @ Fp[j].T) * (dt / ((i + j + 1) * _FACT[i] * _FACT[j]))
+    Fd = F * dt
+    F2 = Fd @ Fd
+    Fp = np.stack([np.eye(N_STATES), Fd, F2, F2 @ Fd])  # (F dt)^i, i = 0..3
+    Phi = np.tensordot(_PHI_COEF, Fp, axes=1)
+    W = np.tensordot(_Q_COEF * dt, Fp, axes=1)  # W_i = sum_j c_ij (F dt)^j
+    Qd = ((Fp * np.diag(Qc)) @ W.transpose(0, 2, 1)).sum(axis=0)  # Qc is diagonal
     # nav-frame attitude error -> body frame at the ends: x_nav = T x_body, T = diag(I, I, R, I, I)
     Phi[:, TH_] = Phi[:, TH_] @ R_start
     Phi[TH_, :] = R_end.T @ Phi[TH_, :]
