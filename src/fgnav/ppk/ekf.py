@@ -41,6 +41,7 @@ from fgnav.ppk.strapdown import (
     V_,
     ImuNoise,
     NavState,
+    Pieces,
     carry_attitude,
     error_transition,
     propagate,
@@ -77,22 +78,17 @@ class EkfOptions:
     initial_velocity_sigma: float = 2.0
 
 
-def gnss_epoch_sigma(gnss: GnssData, rig: Rig) -> FloatArray:
+def gnss_epoch_sigma(gnss: GnssData) -> FloatArray:
     """(N, 3) 1-sigma of one GNSS position error, white plus correlated, for gating [m].
 
-    :func:`fgnav.ppk.measurements.collect` inflates the sigma for the correlated component so
-    that estimates averaging many epochs stay honest (used as the update weight). One epoch's
-    innovation, however, spreads with the marginal ``sqrt(white^2 + correlated^2)``, so the gate
-    uses that: the inflation is taken back out.
+    The update weight is ``gnss.sigma_p``, inflated by :func:`fgnav.ppk.measurements.correlated_inflation`
+    so that estimates averaging many epochs of a Gauss-Markov error stay honest. One epoch's
+    innovation, however, spreads with the marginal ``sqrt(white^2 + correlated^2)``: the gate
+    uses that.
     """
-    cfg = rig.gnss
-    sc = np.asarray(cfg.sigma_pos_correlated, float)
-    if cfg.correlation_time_s <= 0 or not np.any(sc > 0):
+    if not gnss.correlated or gnss.sigma_white is None or gnss.sigma_correlated is None:
         return gnss.sigma_p
-    dt = float(np.median(np.diff(gnss.t_s))) if len(gnss.t_s) > 1 else 1.0
-    phi = math.exp(-dt / cfg.correlation_time_s)
-    white2 = np.maximum(gnss.sigma_p**2 - sc**2 * (1 + phi) / (1 - phi), 0.0)
-    return np.sqrt(white2 + sc**2)
+    return np.sqrt(gnss.sigma_white**2 + gnss.sigma_correlated[None] ** 2)
 
 
 @dataclass
@@ -258,7 +254,7 @@ def _initial(imu: ImuSamples, meas: Measurements, rig: Rig, env: NavEnvironment,
         v0 = g.enu_v[j0] - R0 @ np.cross(w_nb, lever)
         sig_v = g.sigma_v[j0]
     sig_a = np.maximum(sig_a, opts.min_attitude_sigma)
-    P0 = np.diag(np.concatenate([gnss_epoch_sigma(g, rig)[j0], sig_v, sig_a,
+    P0 = np.diag(np.concatenate([gnss_epoch_sigma(g)[j0], sig_v, sig_a,
                                  np.full(3, rig.imu.accel_bias_sigma), np.full(3, rig.imu.gyro_bias_sigma)]) ** 2)
     x0 = NavState(enu_p=p0, enu_v=v0, enu_R_body=R0, bias_acc=np.zeros(3), bias_gyro=np.zeros(3))
     return t0, x0, P0, align.notes + notes
@@ -315,11 +311,13 @@ def solve_ekf(flight: Flight, rig: Rig, options: EkfOptions | None = None) -> So
     timings["total"] = time.perf_counter() - t_start
     logger.info("ekf: %d epochs in %.2f s; %s", len(nodes), timings["filter"],
                 ", ".join(f"{k}={v}" for k, v in diag.items() if k.endswith("_rejected") and v))
+    keep = slice(1, None)  # the start epoch holds only the initializing fix: not output
+    b = out["b"][keep]
     traj = Trajectory(
-        t_s=nodes, enu_p=out["p"], enu_v=out["v"], rpy=matrix2rpy(out["R"]), origin=meas.origin,
-        sigma_p=out["sp"], sigma_v=out["sv"], sigma_att=out["sa"],
-        extra={"bax": out["b"][:, 0], "bay": out["b"][:, 1], "baz": out["b"][:, 2], "bgx": out["b"][:, 3],
-               "bgy": out["b"][:, 4], "bgz": out["b"][:, 5], "n_updates": out["n_upd"]},
+        t_s=nodes[keep], enu_p=out["p"][keep], enu_v=out["v"][keep], rpy=matrix2rpy(out["R"][keep]),
+        origin=meas.origin, sigma_p=out["sp"][keep], sigma_v=out["sv"][keep], sigma_att=out["sa"][keep],
+        extra={"bax": b[:, 0], "bay": b[:, 1], "baz": b[:, 2], "bgx": b[:, 3], "bgy": b[:, 4], "bgz": b[:, 5],
+               "n_updates": out["n_upd"][keep]},
         meta={"method": Method.EKF.value, "options": _opts_text(opts),
               "notes": "; ".join(meas.notes + align_notes)})
     return Solution(trajectory=traj, method=Method.EKF, timings_s=timings, diagnostics=diag)
@@ -334,22 +332,21 @@ def _run(imu: ImuSamples, meas: Measurements, rig: Rig, env: NavEnvironment, opt
     flt = _Filter(x0, P0, opts)
     noise = ImuNoise.from_densities(rig.imu.accelerometer_noise_density, rig.imu.gyroscope_noise_density,
                                     rig.imu.accelerometer_random_walk, rig.imu.gyroscope_random_walk)
-    Qc = noise.matrix()
-    acc, gyr = imu.accel_body, imu.gyro_body
+    pcs = Pieces.build(imu.accel_body[idx], imu.gyro_body[idx], dt)
     g = meas.gnss
     lever = np.array(rig.gnss.lever_arm, float)
     pos_model, vel_model = GnssPositionModel(lever), GnssVelocityModel(lever)
     gnss_R = gnss_gate = None
     if g is not None:
         gnss_R = g.sigma_p**2
-        gnss_gate = gnss_epoch_sigma(g, rig) ** 2
+        gnss_gate = gnss_epoch_sigma(g) ** 2
     names = ["gnss_pos", "gnss_vel", "zupt"] + [f"{tr.model.station_id}_{c}" for tr in meas.tracks
                                                 for c in ("range", "angles")]
     gates = {name: _Gate(name) for name in names}
     w_ie = env.omega_ie_enu
-    out: dict[str, Any] = {k: np.empty((n, 3)) for k in ("p", "v", "sp", "sv", "sa")}
-    out["R"] = np.empty((n, 3, 3))
-    out["b"] = np.empty((n, 6))
+    out: dict[str, Any] = {k: np.zeros((n, 3)) for k in ("p", "v", "sp", "sv", "sa")}
+    out["R"] = np.tile(np.eye(3), (n, 1, 1))
+    out["b"] = np.zeros((n, 6))
     out["n_upd"] = np.zeros(n, int)
 
     def record(i: int) -> None:
@@ -359,13 +356,11 @@ def _run(imu: ImuSamples, meas: Measurements, rig: Rig, env: NavEnvironment, opt
         d = np.sqrt(np.diag(P))
         out["sp"][i], out["sv"][i], out["sa"][i] = d[P_], d[V_], d[TH_]
 
-    record(0)
     for i in range(1, n):
         s, e = int(starts[i - 1]), int(ends[i - 1]) + 1
         R_a = flt.x.enu_R_body
-        k = idx[s:e]
-        flt.x, inc = propagate(flt.x, acc[k], gyr[k], dt[s:e], gravity=env.gravity, omega_ie_enu=w_ie)
-        Phi, Qd = error_transition(inc, R_a, flt.x.enu_R_body, w_ie, Qc)
+        flt.x, inc = propagate(flt.x, pcs, s, e, gravity=env.gravity, omega_ie_enu=w_ie)
+        Phi, Qd = error_transition(inc, R_a, flt.x.enu_R_body, w_ie, noise)
         flt.P = Phi @ flt.P @ Phi.T + Qd
         t = float(nodes[i])
         used = 0
@@ -379,7 +374,7 @@ def _run(imu: ImuSamples, meas: Measurements, rig: Rig, env: NavEnvironment, opt
                 used += flt.update(t, r, H, np.diag(gnss_R[row]), gates["gnss_pos"], np.diag(gnss_gate[row]))
                 if g.enu_v is not None and g.sigma_v is not None:
                     x = flt.x
-                    w_nb = gyr[int(k[-1])] - x.bias_gyro - x.enu_R_body.T @ w_ie
+                    w_nb = pcs.gyro_body[e - 1] - x.bias_gyro - x.enu_R_body.T @ w_ie
                     H = np.zeros((3, N_STATES))
                     H[:, V_], H[:, TH_] = vel_model.jacobian(x.enu_R_body, w_nb)
                     r = g.enu_v[row] - vel_model.predict(x.enu_v, x.enu_R_body, w_nb)

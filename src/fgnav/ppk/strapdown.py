@@ -141,27 +141,55 @@ class Increment:
     sum_f_dt: Vec3
 
 
-def propagate(state: NavState, accel_body: Array3, gyro_body: Array3, dt_s: FloatArray, *, gravity: float,
-              omega_ie_enu: Vec3) -> tuple[NavState, Increment]:
-    """Propagate the nominal state over consecutive IMU pieces.
+@dataclass(frozen=True)
+class Pieces:
+    """Bias-free increments of every IMU piece, computed once for the whole flight.
+
+    Attributes:
+        dt_s: (M,) piece lengths [s].
+        gyro_body: (M, 3) angular rate of each piece's sample [rad/s].
+        step_R: (M, 3, 3) ``Exp(gyro dt)``.
+        accel_comp: (M, 3) specific force with the piece's rotation compensation
+            ``f + 1/2 (gyro dt) x f`` [m/s^2].
+    """
+
+    dt_s: FloatArray
+    gyro_body: Array3
+    step_R: FloatArray
+    accel_comp: Array3
+
+    @classmethod
+    def build(cls, accel_body: Array3, gyro_body: Array3, dt_s: FloatArray) -> Pieces:
+        """From each piece's calibrated sample: (M, 3) [m/s^2], (M, 3) [rad/s], (M,) [s]."""
+        th = gyro_body * dt_s[:, None]
+        return cls(dt_s=dt_s, gyro_body=gyro_body, step_R=exp_so3(th),
+                   accel_comp=accel_body + 0.5 * cross_rows(th, accel_body))
+
+
+def propagate(state: NavState, pieces: Pieces, start: int, stop: int, *, gravity: float, omega_ie_enu: Vec3
+              ) -> tuple[NavState, Increment]:
+    """Propagate the nominal state over the pieces ``start:stop``.
+
+    The state's biases enter to first order in ``bias * dt``: ``Exp((w - b_g) dt) = Exp(w dt)
+    (I - [b_g dt]x)`` and ``f - b_a`` (the dropped terms are products of the bias with the
+    piece's rotation, below 1e-9 rad and 1e-6 m/s^2 per piece for biases of 1e-3 rad/s and
+    0.05 m/s^2 at 100 Hz).
 
     Args:
         state: state at the start.
-        accel_body: (M, 3) calibrated specific force of each piece's sample, FLU [m/s^2].
-        gyro_body: (M, 3) calibrated angular rate of each piece's sample, FLU [rad/s].
-        dt_s: (M,) piece lengths [s].
+        pieces: the flight's piece increments.
+        start: first piece.
+        stop: one past the last piece.
         gravity: local gravity magnitude [m/s^2].
         omega_ie_enu: Earth rate in ENU [rad/s] (3,).
 
     Returns:
         The state at the end and the step's :class:`Increment`.
     """
+    dt_s = pieces.dt_s[start:stop]
     m = len(dt_s)
-    w = gyro_body - state.bias_gyro
-    th = w * dt_s[:, None]
-    f = accel_body - state.bias_acc
-    f = f + 0.5 * cross_rows(th, f)
-    dR = exp_so3(th)
+    dR = pieces.step_R[start:stop] @ (_I3[None] - dt_s[:, None, None] * skew(state.bias_gyro)[None])
+    f = pieces.accel_comp[start:stop] - state.bias_acc
     C = np.empty((m + 1, 3, 3))
     C[0] = _I3
     C[1:] = prefix_products(dR)
@@ -245,53 +273,70 @@ class ImuNoise:
         return np.diag(q)
 
 
-_FACT = np.array([1.0, 1.0, 2.0, 6.0])
-_PHI_COEF = 1.0 / _FACT
-_Q_COEF = 1.0 / ((np.arange(4)[:, None] + np.arange(4)[None] + 1) * _FACT[:, None] * _FACT[None])
 
 
-def error_transition(inc: Increment, R_start: Mat3, R_end: Mat3, omega_ie_enu: Vec3, Qc: FloatArray
+def error_transition(inc: Increment, R_start: Mat3, R_end: Mat3, omega_ie_enu: Vec3, noise: ImuNoise
                      ) -> tuple[FloatArray, FloatArray]:
     """Discrete transition ``Phi`` and process noise ``Q_d`` of the error state over one step.
 
     The continuous error dynamics are written with the attitude error in ENU, ``psi = R dtheta``,
-    where they are simplest (``F``: ``dp' = dv``, ``dv' = -[f_n]x psi - R dba - 2[w_ie]x dv``,
-    ``psi' = -[w_ie]x psi - R dbg``), with ``f_n`` and ``R`` averaged over the step from the
-    summed increments. This ``F`` is nilpotent apart from the tiny Earth-rate terms, so the
-    cubic series ``Phi = sum_i F^i dt^i / i!`` is exact and ``Q_d = int Phi(s) Qc Phi(s)^T ds =
-    sum_ij F^i Qc F^T^j dt^(i+j+1) / ((i+j+1) i! j!)`` is the exact discretization (Van Loan)
-    of the averaged system. Both are then expressed in the body-frame attitude error,
-    ``dtheta = R^T psi``, at the step's start and end.
+    where they are simplest: ``dp' = dv``, ``dv' = A psi + B dba - 2[w_ie]x dv + noise``,
+    ``psi' = -[w_ie]x psi + B dbg + noise``, with ``A = -[f_n]x`` and ``B = -R`` averaged over the
+    step from the summed increments. Without the Earth-rate terms this system is nilpotent, so
+    ``Phi = I + F dt + F^2 dt^2/2 + F^3 dt^3/6`` and the Van Loan integral ``Q_d = int_0^dt
+    Phi(s) Qc Phi(s)^T ds`` have the closed forms below (exact for the averaged system; the
+    Earth rate enters ``Phi`` to first order, its effect on ``Q_d`` is below 1e-4 relative).
+    The noise is isotropic, so ``B B^T = I``. Both matrices are then expressed in the body-frame
+    attitude error ``dtheta = R^T psi`` at the step's start and end.
 
     Args:
         inc: the step's increments from :func:`propagate`.
         R_start: attitude at the start of the step (3, 3).
         R_end: attitude at the end (3, 3).
         omega_ie_enu: Earth rate [rad/s] (3,).
-        Qc: continuous process noise (15, 15), diagonal, from :meth:`ImuNoise.matrix`.
+        noise: the IMU's spectral densities.
 
     Returns:
-        ``(Phi, Q_d)``, each (15, 15).
+        ``(Phi, Q_d)``, each (15, 15), error-state order p, v, dtheta, b_a, b_g.
     """
-    dt = inc.dt_s
-    R_avg = inc.sum_R_dt / dt
+    d = inc.dt_s
+    d2, d3, d4, d5 = d * d, d**3, d**4, d**5
+    A = -skew(inc.sum_f_dt / d)
+    B = -inc.sum_R_dt / d
+    AB = A @ B
     Om = skew(omega_ie_enu)
-    F = np.zeros((N_STATES, N_STATES))
-    F[P_, V_] = _I3
-    F[V_, V_] = -2.0 * Om
-    F[V_, TH_] = -skew(inc.sum_f_dt / dt)
-    F[V_, BA_] = -R_avg
-    F[TH_, TH_] = -Om
-    F[TH_, BG_] = -R_avg
-    Fd = F * dt
-    F2 = Fd @ Fd
-    Fp = np.stack([np.eye(N_STATES), Fd, F2, F2 @ Fd])  # (F dt)^i, i = 0..3
-    Phi = np.tensordot(_PHI_COEF, Fp, axes=1)
-    W = np.tensordot(_Q_COEF * dt, Fp, axes=1)  # W_i = sum_j c_ij (F dt)^j
-    Qd = ((Fp * np.diag(Qc)) @ W.transpose(0, 2, 1)).sum(axis=0)  # Qc is diagonal
+    Phi = np.eye(N_STATES)
+    Phi[P_, V_] = d * _I3
+    Phi[P_, TH_] = A * (d2 / 2)
+    Phi[P_, BA_] = B * (d2 / 2)
+    Phi[P_, BG_] = AB * (d3 / 6)
+    Phi[V_, V_] -= 2.0 * d * Om
+    Phi[V_, TH_] = A * d
+    Phi[V_, BA_] = B * d
+    Phi[V_, BG_] = AB * (d2 / 2)
+    Phi[TH_, TH_] -= d * Om
+    Phi[TH_, BG_] = B * d
+    qa, qg, qba, qbg = noise.accel, noise.gyro, noise.accel_bias, noise.gyro_bias
+    AAt = A @ A.T
+    Q = np.zeros((N_STATES, N_STATES))
+    Q[P_, P_] = (qa * d3 / 3 + qba * d5 / 20) * _I3 + (qg * d5 / 20 + qbg * d**7 / 252) * AAt
+    Q[P_, V_] = (qa * d2 / 2 + qba * d4 / 8) * _I3 + (qg * d4 / 8 + qbg * d**6 / 72) * AAt
+    Q[P_, TH_] = (qg * d3 / 6 + qbg * d5 / 30) * A
+    Q[P_, BA_] = (qba * d3 / 6) * B
+    Q[P_, BG_] = (qbg * d4 / 24) * AB
+    Q[V_, V_] = (qa * d + qba * d3 / 3) * _I3 + (qg * d3 / 3 + qbg * d5 / 20) * AAt
+    Q[V_, TH_] = (qg * d2 / 2 + qbg * d4 / 8) * A
+    Q[V_, BA_] = (qba * d2 / 2) * B
+    Q[V_, BG_] = (qbg * d3 / 6) * AB
+    Q[TH_, TH_] = (qg * d + qbg * d3 / 3) * _I3
+    Q[TH_, BG_] = (qbg * d2 / 2) * B
+    Q[BA_, BA_] = qba * d * _I3
+    Q[BG_, BG_] = qbg * d * _I3
+    iu = np.triu_indices(N_STATES, 1)
+    Q[iu[1], iu[0]] = Q[iu]
     # nav-frame attitude error -> body frame at the ends: x_nav = T x_body, T = diag(I, I, R, I, I)
     Phi[:, TH_] = Phi[:, TH_] @ R_start
     Phi[TH_, :] = R_end.T @ Phi[TH_, :]
-    Qd[:, TH_] = Qd[:, TH_] @ R_end
-    Qd[TH_, :] = R_end.T @ Qd[TH_, :]
-    return Phi, 0.5 * (Qd + Qd.T)
+    Q[:, TH_] = Q[:, TH_] @ R_end
+    Q[TH_, :] = R_end.T @ Q[TH_, :]
+    return Phi, Q
