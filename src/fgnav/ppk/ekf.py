@@ -388,7 +388,7 @@ def _run(imu: ImuSamples, meas: Measurements, rig: Rig, env: NavEnvironment, opt
             used += flt.update(t, -flt.x.enu_v, H, np.eye(3) * opts.zupt_sigma**2, gates["zupt"], gated=False)
         out["n_upd"][i] = used
         record(i)
-    diag: dict[str, Any] = {"epochs": n, "zupt_epochs": int(zupt.sum()),
+    diag: dict[str, Any] = {"epochs": n - 1, "zupt_epochs": int(zupt[1:].sum()),
                             "gate_probability": opts.gate_probability}
     rejected_t: dict[str, list[float]] = {}
     for name, gt in gates.items():
