@@ -13,6 +13,7 @@ from scipy.linalg import expm
 from scipy.spatial.transform import Rotation
 from scipy.stats import chi2
 
+from fgnav.calib.align import propagate_attitude
 from fgnav.ppk import solve
 from fgnav.ppk.ekf import EkfOptions, gnss_epoch_sigma, solve_ekf
 from fgnav.ppk.imu import NavEnvironment, prepare_imu
@@ -27,7 +28,6 @@ from fgnav.ppk.strapdown import (
     error_transition,
     propagate,
 )
-from fgnav.calib.align import propagate_attitude
 from fgnav.rig import Channel
 from fgnav.sim.paper import PaperScenario, SimulatedFlight, simulate_paper_flight
 
@@ -50,8 +50,9 @@ def noisy() -> tuple[SimulatedFlight, Solution]:
 
 @pytest.fixture(scope="module")
 def gross() -> SimulatedFlight:
-    return simulate_paper_flight(PaperScenario(seed=11, duration_s=DURATION_S, gnss_gross_errors=15,
-                                               track_gross_errors=0.03))
+    return simulate_paper_flight(
+        PaperScenario(seed=11, duration_s=DURATION_S, gnss_gross_errors=15, track_gross_errors=0.03)
+    )
 
 
 # ---------------------------------------------------------------- discretization and mechanization
@@ -84,18 +85,38 @@ def test_transition_predicts_perturbed_propagation(noisy: tuple[SimulatedFlight,
     imu = prepare_imu(sim.flight, sim.rig, rotation_compensation=False)
     env = NavEnvironment.at(sim.rig.origin)
     k0 = int(np.searchsorted(imu.t_s, 80.0))  # in a climbing turn
-    pcs = Pieces.build(imu.accel_body[k0 + 1:k0 + 51], imu.gyro_body[k0 + 1:k0 + 51], np.diff(imu.t_s[k0:k0 + 51]))
+    pcs = Pieces.build(
+        imu.accel_body[k0 + 1 : k0 + 51],
+        imu.gyro_body[k0 + 1 : k0 + 51],
+        np.diff(imu.t_s[k0 : k0 + 51]),
+    )
     tr = sim.truth
     x = NavState(tr.enu_p[k0], tr.enu_v[k0], tr.enu_R_body[k0], np.zeros(3), np.zeros(3))
-    dx = np.concatenate([[0.2, -0.1, 0.3], [0.02, 0.01, -0.03], [2e-4, -3e-4, 5e-4], [3e-4, -2e-4, 1e-4],
-                         [2e-6, 1e-6, -3e-6]])
+    dx = np.concatenate(
+        [
+            [0.2, -0.1, 0.3],
+            [0.02, 0.01, -0.03],
+            [2e-4, -3e-4, 5e-4],
+            [3e-4, -2e-4, 1e-4],
+            [2e-6, 1e-6, -3e-6],
+        ]
+    )
     kw = {"gravity": env.gravity, "omega_ie_enu": env.omega_ie_enu}
     x1, inc = propagate(x, pcs, 0, 50, **kw)
     y1, _ = propagate(x.corrected(dx), pcs, 0, 50, **kw)
-    Phi, _ = error_transition(inc, x.enu_R_body, x1.enu_R_body, env.omega_ie_enu, ImuNoise(0, 0, 0, 0))
+    Phi, _ = error_transition(
+        inc, x.enu_R_body, x1.enu_R_body, env.omega_ie_enu, ImuNoise(0, 0, 0, 0)
+    )
     dth = Rotation.from_matrix(x1.enu_R_body.T @ y1.enu_R_body).as_rotvec()
-    num = np.concatenate([y1.enu_p - x1.enu_p, y1.enu_v - x1.enu_v, dth, y1.bias_acc - x1.bias_acc,
-                          y1.bias_gyro - x1.bias_gyro])
+    num = np.concatenate(
+        [
+            y1.enu_p - x1.enu_p,
+            y1.enu_v - x1.enu_v,
+            dth,
+            y1.bias_acc - x1.bias_acc,
+            y1.bias_gyro - x1.bias_gyro,
+        ]
+    )
     lin = Phi @ dx
     for blk in (slice(0, 3), slice(3, 6), slice(6, 9)):
         np.testing.assert_allclose(lin[blk], num[blk], rtol=0, atol=2e-3 * np.abs(num[blk]).max())
@@ -107,16 +128,28 @@ def test_mechanization_follows_noiseless_truth() -> None:
     env = NavEnvironment.at(sim.rig.origin)
     tr = sim.truth
     k0, k1 = 4000, 5000  # 10 s of turning flight, whole samples
-    pcs = Pieces.build(imu.accel_body[k0 + 1:k1 + 1], imu.gyro_body[k0 + 1:k1 + 1], np.diff(imu.t_s[k0:k1 + 1]))
+    pcs = Pieces.build(
+        imu.accel_body[k0 + 1 : k1 + 1],
+        imu.gyro_body[k0 + 1 : k1 + 1],
+        np.diff(imu.t_s[k0 : k1 + 1]),
+    )
     x = NavState(tr.enu_p[k0], tr.enu_v[k0], tr.enu_R_body[k0], np.zeros(3), np.zeros(3))
     for a in range(0, k1 - k0, 17):
-        x, _ = propagate(x, pcs, a, min(a + 17, k1 - k0), gravity=env.gravity, omega_ie_enu=env.omega_ie_enu)
-    assert np.abs(x.enu_p - tr.enu_p[k1]).max() < 0.01  # the preintegration tests' bound: < 1 cm / 10 s
+        x, _ = propagate(
+            x, pcs, a, min(a + 17, k1 - k0), gravity=env.gravity, omega_ie_enu=env.omega_ie_enu
+        )
+    assert (
+        np.abs(x.enu_p - tr.enu_p[k1]).max() < 0.01
+    )  # the preintegration tests' bound: < 1 cm / 10 s
     assert np.abs(x.enu_v - tr.enu_v[k1]).max() < 1e-3
-    assert np.linalg.norm(Rotation.from_matrix(tr.enu_R_body[k1].T @ x.enu_R_body).as_rotvec()) < 1e-8
+    assert (
+        np.linalg.norm(Rotation.from_matrix(tr.enu_R_body[k1].T @ x.enu_R_body).as_rotvec()) < 1e-8
+    )
 
 
-def test_carry_attitude_matches_alignment_propagation(noisy: tuple[SimulatedFlight, Solution]) -> None:
+def test_carry_attitude_matches_alignment_propagation(
+    noisy: tuple[SimulatedFlight, Solution],
+) -> None:
     sim, _ = noisy
     imu = prepare_imu(sim.flight, sim.rig, rotation_compensation=False)
     env = NavEnvironment.at(sim.rig.origin)
@@ -150,7 +183,11 @@ def test_solution_layout_and_bookkeeping(noisy: tuple[SimulatedFlight, Solution]
     for track in meas.tracks:
         n = int((track.t_s > t0).sum())
         for part in ("range", "angles"):
-            assert d[f"{track.model.station_id}_{part}_used"] + d[f"{track.model.station_id}_{part}_rejected"] == n
+            assert (
+                d[f"{track.model.station_id}_{part}_used"]
+                + d[f"{track.model.station_id}_{part}_rejected"]
+                == n
+            )
     assert d["zupt_used"] == d["zupt_epochs"] > 0
     assert set(sol.timings_s) >= {"load", "filter", "total"}
 
@@ -162,7 +199,9 @@ def test_errors_within_noise_bounds(noisy: tuple[SimulatedFlight, Solution]) -> 
     # better than one raw fix of the best station: laser range sigma, or its angle sigma times range
     meas = collect(sim.flight, sim.rig)
     laser = next(t for t in meas.tracks if t.model.station_id == "laser1")
-    fix_sigma = np.median(np.maximum(laser.sigma[:, 0], laser.z[:, 0] * laser.sigma[:, 1:].max(axis=1)))
+    fix_sigma = np.median(
+        np.maximum(laser.sigma[:, 0], laser.z[:, 0] * laser.sigma[:, 1:].max(axis=1))
+    )
     assert np.all(np.abs(ep).mean(axis=0) < GAUSS_MEAN_ABS * fix_sigma)
     # velocity better than one raw GNSS velocity
     assert meas.gnss is not None and meas.gnss.sigma_v is not None
@@ -189,13 +228,25 @@ def _true_track_outliers(sim: SimulatedFlight) -> dict[str, tuple[np.ndarray, np
     for track in collect(sim.flight, sim.rig).tracks:
         p = np.column_stack([np.interp(track.t_s, truth.t_s, truth.enu_p[:, i]) for i in range(3)])
         R = truth.enu_R_body[np.clip(np.searchsorted(truth.t_s, track.t_s), 0, len(truth.t_s) - 1)]
-        res = np.array([track.model.residual(track.model.predict(pi, Ri), z)
-                        for pi, Ri, z in zip(p, R, track.z, strict=True)]) / track.sigma
-        out[track.model.station_id] = (track.t_s[np.abs(res[:, 0]) > 10], track.t_s[np.hypot(res[:, 1], res[:, 2]) > 10])
+        res = (
+            np.array(
+                [
+                    track.model.residual(track.model.predict(pi, Ri), z)
+                    for pi, Ri, z in zip(p, R, track.z, strict=True)
+                ]
+            )
+            / track.sigma
+        )
+        out[track.model.station_id] = (
+            track.t_s[np.abs(res[:, 0]) > 10],
+            track.t_s[np.hypot(res[:, 1], res[:, 2]) > 10],
+        )
     return out
 
 
-def test_gating_rejects_gross_errors(gross: SimulatedFlight, noisy: tuple[SimulatedFlight, Solution]) -> None:
+def test_gating_rejects_gross_errors(
+    gross: SimulatedFlight, noisy: tuple[SimulatedFlight, Solution]
+) -> None:
     sol = solve_ekf(gross.flight, gross.rig)
     d = sol.diagnostics
     rej = d["rejected_t_s"]
@@ -205,7 +256,9 @@ def test_gating_rejects_gross_errors(gross: SimulatedFlight, noisy: tuple[Simula
     g = meas.gnss
     truth = gross.truth
     k = np.clip(np.searchsorted(truth.t_s, g.t_s), 0, len(truth.t_s) - 1)
-    ant = truth.enu_p[k] + np.einsum("nij,j->ni", truth.enu_R_body[k], np.array(gross.rig.gnss.lever_arm))
+    ant = truth.enu_p[k] + np.einsum(
+        "nij,j->ni", truth.enu_R_body[k], np.array(gross.rig.gnss.lever_arm)
+    )
     nis_true = (((g.enu_p - ant) / gnss_epoch_sigma(g)) ** 2).sum(axis=1)
     gate3 = float(chi2.ppf(EkfOptions().gate_probability, 3))
     injected = np.array(gross.info["gnss_gross_t"])
@@ -234,10 +287,21 @@ def test_gating_rejects_gross_errors(gross: SimulatedFlight, noisy: tuple[Simula
 
 
 def _noiseless_scenario() -> PaperScenario:
-    return PaperScenario(seed=5, duration_s=DURATION_S, gyro_bias_deg_h=0.0, gyro_arw_deg_rth=0.0, accel_bias_ug=0.0,
-                         accel_vrw_m_s_rth=0.0, gnss_sigma_pos=(0.0, 0.0, 0.0), gnss_sigma_vel=0.0,
-                         correlated_fraction=0.0, laser_sigma_range_m=0.0, laser_sigma_angle_deg=0.0,
-                         radar_sigma_range_m=0.0, radar_sigma_angle_deg=0.0)
+    return PaperScenario(
+        seed=5,
+        duration_s=DURATION_S,
+        gyro_bias_deg_h=0.0,
+        gyro_arw_deg_rth=0.0,
+        accel_bias_ug=0.0,
+        accel_vrw_m_s_rth=0.0,
+        gnss_sigma_pos=(0.0, 0.0, 0.0),
+        gnss_sigma_vel=0.0,
+        correlated_fraction=0.0,
+        laser_sigma_range_m=0.0,
+        laser_sigma_angle_deg=0.0,
+        radar_sigma_range_m=0.0,
+        radar_sigma_angle_deg=0.0,
+    )
 
 
 def test_noiseless_flight_stays_within_centimetres() -> None:
@@ -245,14 +309,29 @@ def test_noiseless_flight_stays_within_centimetres() -> None:
     # the filter needs positive sigmas: small ones (1 cm, mm/s, 10 urad, quiet IMU)
     rig = sim.rig
     small = lambda ch, s: dataclasses.replace(ch, sigma_poly=(s, 0.0, 0.0))  # noqa: E731
-    stations = tuple(dataclasses.replace(st, range=small(st.range, 0.01), azimuth=small(st.azimuth, 1e-5),
-                                         elevation=small(st.elevation, 1e-5)) for st in rig.stations)
+    stations = tuple(
+        dataclasses.replace(
+            st,
+            range=small(st.range, 0.01),
+            azimuth=small(st.azimuth, 1e-5),
+            elevation=small(st.elevation, 1e-5),
+        )
+        for st in rig.stations
+    )
     rig = dataclasses.replace(
-        rig, stations=stations,
-        gnss=dataclasses.replace(rig.gnss, sigma_pos=(0.01,) * 3, sigma_vel=(0.005,) * 3,
-                                 sigma_pos_correlated=(0.0,) * 3),
-        imu=dataclasses.replace(rig.imu, accelerometer_noise_density=1e-4, gyroscope_noise_density=1e-6,
-                                accelerometer_random_walk=1e-6, gyroscope_random_walk=1e-8))
+        rig,
+        stations=stations,
+        gnss=dataclasses.replace(
+            rig.gnss, sigma_pos=(0.01,) * 3, sigma_vel=(0.005,) * 3, sigma_pos_correlated=(0.0,) * 3
+        ),
+        imu=dataclasses.replace(
+            rig.imu,
+            accelerometer_noise_density=1e-4,
+            gyroscope_noise_density=1e-6,
+            accelerometer_random_walk=1e-6,
+            gyroscope_random_walk=1e-8,
+        ),
+    )
     assert isinstance(stations[0].range, Channel)
     sol = solve_ekf(sim.flight, rig)
     ep, ev = _errors(sol, sim)

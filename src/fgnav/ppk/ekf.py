@@ -17,22 +17,21 @@ from __future__ import annotations
 import logging
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.stats import chi2
 
 from fgnav._typing import FloatArray
 from fgnav.errors import SolverError
-from fgnav.frames import matrix2rpy, rpy2matrix, skew
+from fgnav.frames import matrix2rpy, rpy2matrix
 from fgnav.io.flight import Flight
 from fgnav.io.trajectory import Trajectory
 from fgnav.ppk.batch import align_flight, still_nodes
+from fgnav.ppk.ekf_update import Block, GatedFilter, StreamGate, gnss_epoch_sigma, station_update
 from fgnav.ppk.imu import ImuSamples, NavEnvironment, pieces, prepare_imu
-from fgnav.ppk.measurements import GnssData, Measurements, collect
+from fgnav.ppk.measurements import Measurements, collect
 from fgnav.ppk.models.gnss import GnssPositionModel, GnssVelocityModel
-from fgnav.ppk.models.ground import GroundAerModel
 from fgnav.ppk.solution import Method, Solution
 from fgnav.ppk.strapdown import (
     N_STATES,
@@ -78,98 +77,9 @@ class EkfOptions:
     initial_velocity_sigma: float = 2.0
 
 
-def gnss_epoch_sigma(gnss: GnssData) -> FloatArray:
-    """(N, 3) 1-sigma of one GNSS position error, white plus correlated, for gating [m].
-
-    The update weight is ``gnss.sigma_p``, inflated by :func:`fgnav.ppk.measurements.correlated_inflation`
-    so that estimates averaging many epochs of a Gauss-Markov error stay honest. One epoch's
-    innovation, however, spreads with the marginal ``sqrt(white^2 + correlated^2)``: the gate
-    uses that.
-    """
-    if not gnss.correlated or gnss.sigma_white is None or gnss.sigma_correlated is None:
-        return gnss.sigma_p
-    return np.sqrt(gnss.sigma_white**2 + gnss.sigma_correlated[None] ** 2)
-
-
-@dataclass
-class _Gate:
-    """Gating bookkeeping of one measurement stream.
-
-    Attributes:
-        name: stream name (``gnss_pos``, ``<station>_range`` ...).
-        used: updates applied.
-        rejected: updates rejected by the gate.
-        forced: updates accepted by the reopening rule.
-        run_start_s: epoch of the first rejection since the last accepted update, or None.
-        times: epochs of the rejections [s].
-    """
-
-    name: str
-    used: int = 0
-    rejected: int = 0
-    forced: int = 0
-    run_start_s: float | None = None
-    times: list[float] = field(default_factory=list)
-
-
-class _Filter:
-    """The filter's mutable core: nominal state, covariance, gated updates."""
-
-    def __init__(self, x: NavState, P: FloatArray, opts: EkfOptions) -> None:
-        self.x = x
-        self.P = P
-        self.opts = opts
-        self._eye = np.eye(N_STATES)
-        self._thr = {m: (float(chi2.ppf(opts.gate_probability, m)) if opts.gate_probability else math.inf)
-                     for m in (1, 2, 3)}
-
-    def update(self, t_s: float, r: FloatArray, H: FloatArray, R_meas: FloatArray, gate: _Gate,
-               R_gate: FloatArray | None = None, *, gated: bool = True) -> bool:
-        """Gated EKF update with innovation ``r = z - h(x)`` (Joseph form, then error injection).
-
-        Args:
-            t_s: epoch [s].
-            r: (m,) innovation.
-            H: (m, 15) Jacobian of ``h`` w.r.t. the error state.
-            R_meas: (m, m) measurement covariance used for the update weight.
-            gate: the stream's bookkeeping.
-            R_gate: (m, m) covariance of one measurement's error for the gate (default ``R_meas``).
-            gated: apply the chi-square gate (ZUPTs come from a detector and are not gated).
-
-        Returns:
-            Whether the update was applied.
-        """
-        PHt = self.P @ H.T
-        HPH = H @ PHt
-        S_inv = np.linalg.inv(HPH + R_meas)
-        nis = float(r @ (S_inv if R_gate is None else np.linalg.inv(HPH + R_gate)) @ r)
-        if gated and nis > self._thr[len(r)]:
-            if gate.run_start_s is None:
-                gate.run_start_s = t_s
-            if t_s - gate.run_start_s <= self.opts.reopen_gate_s:
-                gate.rejected += 1
-                gate.times.append(t_s)
-                return False
-            gate.forced += 1
-            logger.warning("ekf: %s rejected every measurement since t=%.2f s; accepting one at t=%.2f s "
-                           "(NIS %.1f)", gate.name, gate.run_start_s, t_s, nis)
-        K = PHt @ S_inv
-        dx = K @ r
-        IKH = self._eye - K @ H
-        P = IKH @ self.P @ IKH.T + K @ R_meas @ K.T
-        # reset of the right attitude perturbation after injection (first order):
-        # P <- G P G^T with G = I - 1/2 [dx_theta]x on the attitude block
-        G3 = np.eye(3) - 0.5 * skew(dx[TH_])
-        P[TH_, :] = G3 @ P[TH_, :]
-        P[:, TH_] = P[:, TH_] @ G3.T
-        self.P = 0.5 * (P + P.T)
-        self.x = self.x.corrected(dx)
-        gate.used += 1
-        gate.run_start_s = None
-        return True
-
-
-def _events(meas: Measurements, t_lo: float, t_hi: float) -> tuple[FloatArray, list[list[tuple[int, int]]]]:
+def _events(
+    meas: Measurements, t_lo: float, t_hi: float
+) -> tuple[FloatArray, list[list[tuple[int, int]]]]:
     """Unique aiding epochs in ``(t_lo, t_hi]`` and, per epoch, its (source, row) pairs."""
     srcs, rows, ts = [], [], []
     if meas.gnss is not None:
@@ -194,8 +104,15 @@ def _events(meas: Measurements, t_lo: float, t_hi: float) -> tuple[FloatArray, l
     return epochs, per
 
 
-def relevel(imu: ImuSamples, meas: Measurements, rig: Rig, env: NavEnvironment, R_align: FloatArray,
-            t_align_s: float, sigma_rpy: FloatArray) -> tuple[FloatArray, float, FloatArray, tuple[str, ...]]:
+def relevel(
+    imu: ImuSamples,
+    meas: Measurements,
+    rig: Rig,
+    env: NavEnvironment,
+    R_align: FloatArray,
+    t_align_s: float,
+    sigma_rpy: FloatArray,
+) -> tuple[FloatArray, float, FloatArray, tuple[str, ...]]:
     """Roll and pitch again over the first span at rest confirmed by GNSS speed.
 
     The coarse alignment levels over the first still segment of the IMU record; a vibration-free
@@ -215,24 +132,30 @@ def relevel(imu: ImuSamples, meas: Measurements, rig: Rig, env: NavEnvironment, 
     i0, i1 = int(rest[0]), int(rest[run_end[0]] if len(run_end) else rest[-1])
     if i1 - i0 < 10:
         return R_align, t_align_s, sigma_rpy, ()
-    f = imu.accel_body[i0:i1 + 1].mean(axis=0)
+    f = imu.accel_body[i0 : i1 + 1].mean(axis=0)
     roll = math.atan2(f[1], f[2])
     pitch = math.atan2(-f[0], math.hypot(f[1], f[2]))
     t_end = float(imu.t_s[i1])
     R_at = carry_attitude(imu.t_s, imu.gyro_body, t_align_s, t_end, R_align, env.omega_ie_enu)
     yaw = float(matrix2rpy(R_at)[2])
     dur = max(t_end - float(imu.t_s[i0]), 1e-3)
-    sig_level = math.hypot(rig.imu.accelerometer_noise_density / math.sqrt(dur), rig.imu.accel_bias_sigma) / env.gravity
+    sig_level = (
+        math.hypot(rig.imu.accelerometer_noise_density / math.sqrt(dur), rig.imu.accel_bias_sigma)
+        / env.gravity
+    )
     R = rpy2matrix(roll, pitch, yaw)
     d = np.degrees(matrix2rpy(R) - matrix2rpy(R_at))
-    note = (f"ekf levelling: rest confirmed by GNSS speed {imu.t_s[i0]:.1f}-{t_end:.1f} s; roll/pitch changed by "
-            f"{d[0]:.3f}/{d[1]:.3f} deg from the coarse alignment")
+    note = (
+        f"ekf levelling: rest confirmed by GNSS speed {imu.t_s[i0]:.1f}-{t_end:.1f} s; roll/pitch changed by "
+        f"{d[0]:.3f}/{d[1]:.3f} deg from the coarse alignment"
+    )
     logger.info(note)
     return R, t_end, np.array([sig_level, sig_level, sigma_rpy[2]]), (note,)
 
 
-def _initial(imu: ImuSamples, meas: Measurements, rig: Rig, env: NavEnvironment, opts: EkfOptions
-             ) -> tuple[float, NavState, FloatArray, tuple[str, ...]]:
+def _initial(
+    imu: ImuSamples, meas: Measurements, rig: Rig, env: NavEnvironment, opts: EkfOptions
+) -> tuple[float, NavState, FloatArray, tuple[str, ...]]:
     """Start epoch (first GNSS fix), state and covariance from the coarse alignment and the fix."""
     g = meas.gnss
     if g is None or not len(g.t_s):
@@ -242,8 +165,9 @@ def _initial(imu: ImuSamples, meas: Measurements, rig: Rig, env: NavEnvironment,
         raise SolverError("ekf: no GNSS fix inside the IMU record")
     t0 = float(g.t_s[j0])
     align = align_flight(imu, meas, rig, env, at_end=False)
-    R_al, t_al, sig_a, notes = relevel(imu, meas, rig, env, align.enu_R_body, align.t_s,
-                                       np.asarray(align.sigma_rpy, float))
+    R_al, t_al, sig_a, notes = relevel(
+        imu, meas, rig, env, align.enu_R_body, align.t_s, np.asarray(align.sigma_rpy, float)
+    )
     R0 = carry_attitude(imu.t_s, imu.gyro_body, t_al, t0, R_al, env.omega_ie_enu)
     lever = np.array(rig.gnss.lever_arm, float)
     p0 = g.enu_p[j0] - R0 @ lever
@@ -254,8 +178,18 @@ def _initial(imu: ImuSamples, meas: Measurements, rig: Rig, env: NavEnvironment,
         v0 = g.enu_v[j0] - R0 @ np.cross(w_nb, lever)
         sig_v = g.sigma_v[j0]
     sig_a = np.maximum(sig_a, opts.min_attitude_sigma)
-    P0 = np.diag(np.concatenate([gnss_epoch_sigma(g)[j0], sig_v, sig_a,
-                                 np.full(3, rig.imu.accel_bias_sigma), np.full(3, rig.imu.gyro_bias_sigma)]) ** 2)
+    P0 = np.diag(
+        np.concatenate(
+            [
+                gnss_epoch_sigma(g)[j0],
+                sig_v,
+                sig_a,
+                np.full(3, rig.imu.accel_bias_sigma),
+                np.full(3, rig.imu.gyro_bias_sigma),
+            ]
+        )
+        ** 2
+    )
     x0 = NavState(enu_p=p0, enu_v=v0, enu_R_body=R0, bias_acc=np.zeros(3), bias_gyro=np.zeros(3))
     return t0, x0, P0, align.notes + notes
 
@@ -278,7 +212,9 @@ def solve_ekf(flight: Flight, rig: Rig, options: EkfOptions | None = None) -> So
     opts = options or EkfOptions()
     timings: dict[str, float] = {}
     t_start = time.perf_counter()
-    imu = prepare_imu(flight, rig, rotation_compensation=False)  # the mechanization compensates per piece
+    imu = prepare_imu(
+        flight, rig, rotation_compensation=False
+    )  # the mechanization compensates per piece
     meas = collect(flight, rig)
     env = NavEnvironment.at(meas.origin, earth_rotation=rig.imu.earth_rotation)
     timings["load"] = time.perf_counter() - t_start
@@ -291,8 +227,14 @@ def solve_ekf(flight: Flight, rig: Rig, options: EkfOptions | None = None) -> So
     nodes = np.concatenate([[t0], epochs])
     gaps = np.flatnonzero(np.diff(nodes) > opts.max_step_s)
     if len(gaps):
-        fills = [np.linspace(nodes[i], nodes[i + 1], int(np.ceil((nodes[i + 1] - nodes[i]) / opts.max_step_s)) + 1)
-                 [1:-1] for i in gaps]
+        fills = [
+            np.linspace(
+                nodes[i],
+                nodes[i + 1],
+                int(np.ceil((nodes[i + 1] - nodes[i]) / opts.max_step_s)) + 1,
+            )[1:-1]
+            for i in gaps
+        ]
         nodes = np.unique(np.concatenate([nodes, *fills]))
     node_events: list[list[tuple[int, int]]] = [[] for _ in nodes]
     for e, lst in zip(np.searchsorted(nodes, epochs).tolist(), per_epoch, strict=True):
@@ -306,32 +248,73 @@ def solve_ekf(flight: Flight, rig: Rig, options: EkfOptions | None = None) -> So
     timings["setup"] = time.perf_counter() - t1
 
     t2 = time.perf_counter()
-    out, diag = _run(imu, meas, rig, env, opts, x0, P0, nodes, node_events, idx, dt, starts, ends, zupt)
+    out, diag = _run(
+        imu, meas, rig, env, opts, x0, P0, nodes, node_events, idx, dt, starts, ends, zupt
+    )
     timings["filter"] = time.perf_counter() - t2
     timings["total"] = time.perf_counter() - t_start
-    logger.info("ekf: %d epochs in %.2f s; %s", len(nodes), timings["filter"],
-                ", ".join(f"{k}={v}" for k, v in diag.items() if k.endswith("_rejected") and v))
+    logger.info(
+        "ekf: %d epochs in %.2f s; %s",
+        len(nodes),
+        timings["filter"],
+        ", ".join(f"{k}={v}" for k, v in diag.items() if k.endswith("_rejected") and v),
+    )
     keep = slice(1, None)  # the start epoch holds only the initializing fix: not output
     b = out["b"][keep]
     traj = Trajectory(
-        t_s=nodes[keep], enu_p=out["p"][keep], enu_v=out["v"][keep], rpy=matrix2rpy(out["R"][keep]),
-        origin=meas.origin, sigma_p=out["sp"][keep], sigma_v=out["sv"][keep], sigma_att=out["sa"][keep],
-        extra={"bax": b[:, 0], "bay": b[:, 1], "baz": b[:, 2], "bgx": b[:, 3], "bgy": b[:, 4], "bgz": b[:, 5],
-               "n_updates": out["n_upd"][keep]},
-        meta={"method": Method.EKF.value, "options": _opts_text(opts),
-              "notes": "; ".join(meas.notes + align_notes)})
+        t_s=nodes[keep],
+        enu_p=out["p"][keep],
+        enu_v=out["v"][keep],
+        rpy=matrix2rpy(out["R"][keep]),
+        origin=meas.origin,
+        sigma_p=out["sp"][keep],
+        sigma_v=out["sv"][keep],
+        sigma_att=out["sa"][keep],
+        extra={
+            "bax": b[:, 0],
+            "bay": b[:, 1],
+            "baz": b[:, 2],
+            "bgx": b[:, 3],
+            "bgy": b[:, 4],
+            "bgz": b[:, 5],
+            "n_updates": out["n_upd"][keep],
+        },
+        meta={
+            "method": Method.EKF.value,
+            "options": _opts_text(opts),
+            "notes": "; ".join(meas.notes + align_notes),
+        },
+    )
     return Solution(trajectory=traj, method=Method.EKF, timings_s=timings, diagnostics=diag)
 
 
-def _run(imu: ImuSamples, meas: Measurements, rig: Rig, env: NavEnvironment, opts: EkfOptions, x0: NavState,
-         P0: FloatArray, nodes: FloatArray, node_events: list[list[tuple[int, int]]], idx: np.ndarray,
-         dt: FloatArray, starts: np.ndarray, ends: np.ndarray, zupt: np.ndarray
-         ) -> tuple[dict[str, Any], dict[str, Any]]:
+def _run(
+    imu: ImuSamples,
+    meas: Measurements,
+    rig: Rig,
+    env: NavEnvironment,
+    opts: EkfOptions,
+    x0: NavState,
+    P0: FloatArray,
+    nodes: FloatArray,
+    node_events: list[list[tuple[int, int]]],
+    idx: np.ndarray,
+    dt: FloatArray,
+    starts: np.ndarray,
+    ends: np.ndarray,
+    zupt: np.ndarray,
+) -> tuple[dict[str, Any], dict[str, Any]]:
     """The filter loop: propagate to each node, apply its updates, record."""
     n = len(nodes)
-    flt = _Filter(x0, P0, opts)
-    noise = ImuNoise.from_densities(rig.imu.accelerometer_noise_density, rig.imu.gyroscope_noise_density,
-                                    rig.imu.accelerometer_random_walk, rig.imu.gyroscope_random_walk)
+    flt = GatedFilter(
+        x0, P0, gate_probability=opts.gate_probability, reopen_gate_s=opts.reopen_gate_s
+    )
+    noise = ImuNoise.from_densities(
+        rig.imu.accelerometer_noise_density,
+        rig.imu.gyroscope_noise_density,
+        rig.imu.accelerometer_random_walk,
+        rig.imu.gyroscope_random_walk,
+    )
     pcs = Pieces.build(imu.accel_body[idx], imu.gyro_body[idx], dt)
     g = meas.gnss
     lever = np.array(rig.gnss.lever_arm, float)
@@ -340,9 +323,10 @@ def _run(imu: ImuSamples, meas: Measurements, rig: Rig, env: NavEnvironment, opt
     if g is not None:
         gnss_R = g.sigma_p**2
         gnss_gate = gnss_epoch_sigma(g) ** 2
-    names = ["gnss_pos", "gnss_vel", "zupt"] + [f"{tr.model.station_id}_{c}" for tr in meas.tracks
-                                                for c in ("range", "angles")]
-    gates = {name: _Gate(name) for name in names}
+    names = ["gnss_pos", "gnss_vel", "zupt"] + [
+        f"{tr.model.station_id}_{c}" for tr in meas.tracks for c in ("range", "angles")
+    ]
+    gates = {name: StreamGate(name) for name in names}
     w_ie = env.omega_ie_enu
     out: dict[str, Any] = {k: np.zeros((n, 3)) for k in ("p", "v", "sp", "sv", "sa")}
     out["R"] = np.tile(np.eye(3), (n, 1, 1))
@@ -368,28 +352,38 @@ def _run(imu: ImuSamples, meas: Measurements, rig: Rig, env: NavEnvironment, opt
             x = flt.x
             if src == _GNSS:
                 assert g is not None and gnss_R is not None and gnss_gate is not None
-                H = np.zeros((3, N_STATES))
-                H[:, P_], H[:, TH_] = pos_model.jacobian(x.enu_p, x.enu_R_body)
-                r = g.enu_p[row] - pos_model.predict(x.enu_p, x.enu_R_body)
-                used += flt.update(t, r, H, np.diag(gnss_R[row]), gates["gnss_pos"], np.diag(gnss_gate[row]))
-                if g.enu_v is not None and g.sigma_v is not None:
-                    x = flt.x
+                with_vel = g.enu_v is not None and g.sigma_v is not None
+                m = 6 if with_vel else 3
+                H = np.zeros((m, N_STATES))
+                r = np.empty(m)
+                H[:3, P_], H[:3, TH_] = pos_model.jacobian(x.enu_p, x.enu_R_body)
+                r[:3] = g.enu_p[row] - pos_model.predict(x.enu_p, x.enu_R_body)
+                Rm = np.zeros((m, m))
+                Rm[:3, :3] = np.diag(gnss_R[row])
+                blocks = [Block(slice(0, 3), gates["gnss_pos"], np.diag(gnss_gate[row]))]
+                if with_vel:
+                    assert g.enu_v is not None and g.sigma_v is not None
                     w_nb = pcs.gyro_body[e - 1] - x.bias_gyro - x.enu_R_body.T @ w_ie
-                    H = np.zeros((3, N_STATES))
-                    H[:, V_], H[:, TH_] = vel_model.jacobian(x.enu_R_body, w_nb)
-                    r = g.enu_v[row] - vel_model.predict(x.enu_v, x.enu_R_body, w_nb)
-                    used += flt.update(t, r, H, np.diag(g.sigma_v[row] ** 2), gates["gnss_vel"])
+                    H[3:, V_], H[3:, TH_] = vel_model.jacobian(x.enu_R_body, w_nb)
+                    r[3:] = g.enu_v[row] - vel_model.predict(x.enu_v, x.enu_R_body, w_nb)
+                    Rm[3:, 3:] = np.diag(g.sigma_v[row] ** 2)
+                    blocks.append(Block(slice(3, 6), gates["gnss_vel"]))
+                used += flt.update(t, r, H, Rm, blocks)
             else:
                 tr = meas.tracks[src]
-                used += _station_update(flt, t, tr.model, tr.z[row], tr.sigma[row], gates)
+                used += station_update(flt, t, tr.model, tr.z[row], tr.sigma[row], gates)
         if zupt[i]:
             H = np.zeros((3, N_STATES))
             H[:, V_] = np.eye(3)
-            used += flt.update(t, -flt.x.enu_v, H, np.eye(3) * opts.zupt_sigma**2, gates["zupt"], gated=False)
+            zupt_block = [Block(slice(0, 3), gates["zupt"], gated=False)]
+            used += flt.update(t, -flt.x.enu_v, H, np.eye(3) * opts.zupt_sigma**2, zupt_block)
         out["n_upd"][i] = used
         record(i)
-    diag: dict[str, Any] = {"epochs": n - 1, "zupt_epochs": int(zupt[1:].sum()),
-                            "gate_probability": opts.gate_probability}
+    diag: dict[str, Any] = {
+        "epochs": n - 1,
+        "zupt_epochs": int(zupt[1:].sum()),
+        "gate_probability": opts.gate_probability,
+    }
     rejected_t: dict[str, list[float]] = {}
     for name, gt in gates.items():
         diag[f"{name}_used"] = gt.used
@@ -401,22 +395,11 @@ def _run(imu: ImuSamples, meas: Measurements, rig: Rig, env: NavEnvironment, opt
     return out, diag
 
 
-def _station_update(flt: _Filter, t: float, model: GroundAerModel, z: FloatArray, sigma: FloatArray,
-                    gates: dict[str, _Gate]) -> int:
-    """Range update, then (re-linearized) azimuth/elevation update; each gated on its own."""
-    used = 0
-    for rows, name in ((slice(0, 1), "range"), (slice(1, 3), "angles")):
-        x = flt.x
-        H = np.zeros((3, N_STATES))
-        H[:, P_], H[:, TH_] = model.jacobian(x.enu_p, x.enu_R_body)
-        r = -model.residual(model.predict(x.enu_p, x.enu_R_body), z)
-        used += flt.update(t, r[rows], H[rows], np.diag(sigma[rows] ** 2), gates[f"{model.station_id}_{name}"])
-    return used
-
-
 def _opts_text(opts: EkfOptions) -> str:
-    return (f"gate_probability={opts.gate_probability}, max_step_s={opts.max_step_s}, zupt={opts.zupt}, "
-            f"zupt_sigma={opts.zupt_sigma}")
+    return (
+        f"gate_probability={opts.gate_probability}, max_step_s={opts.max_step_s}, zupt={opts.zupt}, "
+        f"zupt_sigma={opts.zupt_sigma}"
+    )
 
 
 __all__ = ["EkfOptions", "gnss_epoch_sigma", "solve_ekf"]

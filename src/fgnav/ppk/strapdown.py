@@ -121,9 +121,13 @@ class NavState:
 
     def corrected(self, dx: FloatArray) -> NavState:
         """The state with the error estimate ``dx`` (15,) injected (attitude: ``R Exp(dtheta)``)."""
-        return NavState(enu_p=self.enu_p + dx[P_], enu_v=self.enu_v + dx[V_],
-                        enu_R_body=self.enu_R_body @ exp3(dx[TH_]), bias_acc=self.bias_acc + dx[BA_],
-                        bias_gyro=self.bias_gyro + dx[BG_])
+        return NavState(
+            enu_p=self.enu_p + dx[P_],
+            enu_v=self.enu_v + dx[V_],
+            enu_R_body=self.enu_R_body @ exp3(dx[TH_]),
+            bias_acc=self.bias_acc + dx[BA_],
+            bias_gyro=self.bias_gyro + dx[BG_],
+        )
 
 
 @dataclass(frozen=True)
@@ -162,12 +166,17 @@ class Pieces:
     def build(cls, accel_body: Array3, gyro_body: Array3, dt_s: FloatArray) -> Pieces:
         """From each piece's calibrated sample: (M, 3) [m/s^2], (M, 3) [rad/s], (M,) [s]."""
         th = gyro_body * dt_s[:, None]
-        return cls(dt_s=dt_s, gyro_body=gyro_body, step_R=exp_so3(th),
-                   accel_comp=accel_body + 0.5 * cross_rows(th, accel_body))
+        return cls(
+            dt_s=dt_s,
+            gyro_body=gyro_body,
+            step_R=exp_so3(th),
+            accel_comp=accel_body + 0.5 * cross_rows(th, accel_body),
+        )
 
 
-def propagate(state: NavState, pieces: Pieces, start: int, stop: int, *, gravity: float, omega_ie_enu: Vec3
-              ) -> tuple[NavState, Increment]:
+def propagate(
+    state: NavState, pieces: Pieces, start: int, stop: int, *, gravity: float, omega_ie_enu: Vec3
+) -> tuple[NavState, Increment]:
     """Propagate the nominal state over the pieces ``start:stop``.
 
     The state's biases enter to first order in ``bias * dt``: ``Exp((w - b_g) dt) = Exp(w dt)
@@ -202,19 +211,34 @@ def propagate(state: NavState, pieces: Pieces, start: int, stop: int, *, gravity
     f_dt = np.einsum("nij,nj->ni", R0, f) * dt_s[:, None]
     g_dt = np.outer(dt_s, [0.0, 0.0, -gravity])
     dv0 = f_dt + g_dt
-    v0 = state.enu_v + np.cumsum(dv0, axis=0) - dv0  # velocity at the start of each piece (no Coriolis)
+    v0 = (
+        state.enu_v + np.cumsum(dv0, axis=0) - dv0
+    )  # velocity at the start of each piece (no Coriolis)
     dv = dv0 - 2.0 * ((v0 + 0.5 * dv0) @ skew(omega_ie_enu).T) * dt_s[:, None]
     v_end = state.enu_v + dv.sum(axis=0)
     v_start = state.enu_v + np.cumsum(dv, axis=0) - dv
     dp = (v_start + 0.5 * dv) * dt_s[:, None]
-    new = NavState(enu_p=state.enu_p + dp.sum(axis=0), enu_v=v_end, enu_R_body=R[-1], bias_acc=state.bias_acc,
-                   bias_gyro=state.bias_gyro)
-    inc = Increment(dt_s=float(tau[-1]), sum_R_dt=np.einsum("nij,n->ij", R0, dt_s), sum_f_dt=f_dt.sum(axis=0))
+    new = NavState(
+        enu_p=state.enu_p + dp.sum(axis=0),
+        enu_v=v_end,
+        enu_R_body=R[-1],
+        bias_acc=state.bias_acc,
+        bias_gyro=state.bias_gyro,
+    )
+    inc = Increment(
+        dt_s=float(tau[-1]), sum_R_dt=np.einsum("nij,n->ij", R0, dt_s), sum_f_dt=f_dt.sum(axis=0)
+    )
     return new, inc
 
 
-def carry_attitude(t_s: FloatArray, gyro_body: Array3, t_from: float, t_to: float, enu_R_body: Mat3,
-                   omega_ie_enu: Vec3) -> Mat3:
+def carry_attitude(
+    t_s: FloatArray,
+    gyro_body: Array3,
+    t_from: float,
+    t_to: float,
+    enu_R_body: Mat3,
+    omega_ie_enu: Vec3,
+) -> Mat3:
     """Carry an attitude from ``t_from`` to ``t_to`` (either direction) with the gyros, vectorized.
 
     Same result as :func:`fgnav.calib.align.propagate_attitude` (whole samples between the
@@ -235,8 +259,8 @@ def carry_attitude(t_s: FloatArray, gyro_body: Array3, t_from: float, t_to: floa
     lo, hi = sorted((i_from, i_to))
     if hi == lo:
         return enu_R_body
-    dt = t_s[lo + 1:hi + 1] - t_s[lo:hi]
-    C = prefix_products(exp_so3(gyro_body[lo + 1:hi + 1] * dt[:, None]))[-1]
+    dt = t_s[lo + 1 : hi + 1] - t_s[lo:hi]
+    C = prefix_products(exp_so3(gyro_body[lo + 1 : hi + 1] * dt[:, None]))[-1]
     E = exp3(-float(dt.sum()) * omega_ie_enu)
     if i_to > i_from:  # R_to = Exp(-w_ie T) R_from C
         return E @ enu_R_body @ C
@@ -260,11 +284,20 @@ class ImuNoise:
     gyro_bias: float
 
     @classmethod
-    def from_densities(cls, accelerometer_noise_density: float, gyroscope_noise_density: float,
-                       accelerometer_random_walk: float, gyroscope_random_walk: float) -> ImuNoise:
+    def from_densities(
+        cls,
+        accelerometer_noise_density: float,
+        gyroscope_noise_density: float,
+        accelerometer_random_walk: float,
+        gyroscope_random_walk: float,
+    ) -> ImuNoise:
         """From the rig's densities [m/s^2/sqrt(Hz)], [rad/s/sqrt(Hz)], [m/s^3/sqrt(Hz)], [rad/s^2/sqrt(Hz)]."""
-        return cls(accelerometer_noise_density**2, gyroscope_noise_density**2, accelerometer_random_walk**2,
-                   gyroscope_random_walk**2)
+        return cls(
+            accelerometer_noise_density**2,
+            gyroscope_noise_density**2,
+            accelerometer_random_walk**2,
+            gyroscope_random_walk**2,
+        )
 
     def matrix(self) -> FloatArray:
         """Continuous process-noise matrix ``G Qc G^T`` (15, 15) in error-state order."""
@@ -273,10 +306,9 @@ class ImuNoise:
         return np.diag(q)
 
 
-
-
-def error_transition(inc: Increment, R_start: Mat3, R_end: Mat3, omega_ie_enu: Vec3, noise: ImuNoise
-                     ) -> tuple[FloatArray, FloatArray]:
+def error_transition(
+    inc: Increment, R_start: Mat3, R_end: Mat3, omega_ie_enu: Vec3, noise: ImuNoise
+) -> tuple[FloatArray, FloatArray]:
     """Discrete transition ``Phi`` and process noise ``Q_d`` of the error state over one step.
 
     The continuous error dynamics are written with the attitude error in ENU, ``psi = R dtheta``,

@@ -1,0 +1,199 @@
+# SPDX-License-Identifier: BSD-3-Clause
+# Copyright the fgnav developers
+"""Gated EKF measurement updates of the 15-state error filter (:mod:`fgnav.ppk.ekf`).
+
+Each update tests the normalized innovation squared against a chi-square quantile of its
+dimension; rejections are counted per stream. A stream that has rejected everything for
+``reopen_gate_s`` gets its next measurement accepted (recovery after a wrong state). The
+update is in Joseph form, the error estimate is injected into the nominal state and the
+attitude block of ``P`` is reset for the right perturbation.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.stats import chi2
+
+from fgnav._typing import FloatArray
+from fgnav.frames import skew
+from fgnav.ppk.measurements import GnssData
+from fgnav.ppk.models.ground import GroundAerModel
+from fgnav.ppk.strapdown import N_STATES, P_, TH_, NavState
+
+logger = logging.getLogger(__name__)
+
+
+def gnss_epoch_sigma(gnss: GnssData) -> FloatArray:
+    """(N, 3) 1-sigma of one GNSS position error, white plus correlated, for gating [m].
+
+    The update weight is ``gnss.sigma_p``, inflated by :func:`fgnav.ppk.measurements.correlated_inflation`
+    so that estimates averaging many epochs of a Gauss-Markov error stay honest. One epoch's
+    innovation, however, spreads with the marginal ``sqrt(white^2 + correlated^2)``: the gate
+    uses that.
+    """
+    if not gnss.correlated or gnss.sigma_white is None or gnss.sigma_correlated is None:
+        return gnss.sigma_p
+    return np.sqrt(gnss.sigma_white**2 + gnss.sigma_correlated[None] ** 2)
+
+
+@dataclass
+class StreamGate:
+    """Gating bookkeeping of one measurement stream.
+
+    Attributes:
+        name: stream name (``gnss_pos``, ``<station>_range`` ...).
+        used: updates applied.
+        rejected: updates rejected by the gate.
+        forced: updates accepted by the reopening rule.
+        run_start_s: epoch of the first rejection since the last accepted update, or None.
+        times: epochs of the rejections [s].
+    """
+
+    name: str
+    used: int = 0
+    rejected: int = 0
+    forced: int = 0
+    run_start_s: float | None = None
+    times: list[float] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class Block:
+    """Rows of a joint update that are gated together.
+
+    Attributes:
+        rows: the rows of the innovation.
+        gate: the stream's bookkeeping.
+        R_gate: covariance of one measurement's error for the gate (None: the update's ``R``).
+        gated: whether the gate applies (ZUPTs come from a detector and are not gated).
+    """
+
+    rows: slice
+    gate: StreamGate
+    R_gate: FloatArray | None = None
+    gated: bool = True
+
+
+class GatedFilter:
+    """The filter's mutable core: nominal state, error covariance and gated updates."""
+
+    def __init__(
+        self, x: NavState, P: FloatArray, *, gate_probability: float | None, reopen_gate_s: float
+    ) -> None:
+        """Start from state ``x`` with error covariance ``P`` (15, 15).
+
+        Args:
+            x: nominal state.
+            P: error-state covariance.
+            gate_probability: chi-square gate probability (None: no gating).
+            reopen_gate_s: accept a stream's measurement after it rejected all for this long [s].
+        """
+        self.x = x
+        self.P = P
+        self.reopen_gate_s = reopen_gate_s
+        self._eye = np.eye(N_STATES)
+        self._thr = {
+            m: (float(chi2.ppf(gate_probability, m)) if gate_probability else math.inf)
+            for m in (1, 2, 3)
+        }
+
+    def update(
+        self,
+        t_s: float,
+        r: FloatArray,
+        H: FloatArray,
+        R_meas: FloatArray,
+        blocks: Sequence[Block],
+    ) -> int:
+        """Joint EKF update with innovation ``r = z - h(x)``, each block gated on its own.
+
+        The blocks (e.g. range and the two angles of a station, or GNSS position and velocity)
+        share one linearization; each is tested with its marginal normalized innovation squared
+        and the accepted rows are applied together (Joseph form, then error injection).
+
+        Args:
+            t_s: epoch [s].
+            r: (m,) innovation.
+            H: (m, 15) Jacobian of ``h`` w.r.t. the error state.
+            R_meas: (m, m) block-diagonal measurement covariance used for the update weight.
+            blocks: the row blocks with their stream bookkeeping.
+
+        Returns:
+            The number of blocks applied.
+        """
+        PHt = self.P @ H.T
+        HPH = H @ PHt
+        rows: list[int] = []
+        n_ok = 0
+        for b in blocks:
+            idx = list(range(b.rows.start or 0, b.rows.stop))
+            if b.gated:
+                S_b = HPH[b.rows, b.rows] + (
+                    R_meas[b.rows, b.rows] if b.R_gate is None else b.R_gate
+                )
+                r_b = r[b.rows]
+                nis = float(r_b @ np.linalg.solve(S_b, r_b))
+                if nis > self._thr[len(idx)] and not self._reopen(b.gate, t_s, nis):
+                    continue
+            b.gate.used += 1
+            b.gate.run_start_s = None
+            rows += idx
+            n_ok += 1
+        if not rows:
+            return 0
+        if len(rows) < len(r):
+            r, H, PHt = r[rows], H[rows], PHt[:, rows]
+            HPH, R_meas = HPH[np.ix_(rows, rows)], R_meas[np.ix_(rows, rows)]
+        K = PHt @ np.linalg.inv(HPH + R_meas)
+        dx = K @ r
+        IKH = self._eye - K @ H
+        P = IKH @ self.P @ IKH.T + K @ R_meas @ K.T
+        # reset of the right attitude perturbation after injection (first order):
+        # P <- G P G^T with G = I - 1/2 [dx_theta]x on the attitude block
+        G3 = np.eye(3) - 0.5 * skew(dx[TH_])
+        P[TH_, :] = G3 @ P[TH_, :]
+        P[:, TH_] = P[:, TH_] @ G3.T
+        self.P = 0.5 * (P + P.T)
+        self.x = self.x.corrected(dx)
+        return n_ok
+
+    def _reopen(self, gate: StreamGate, t_s: float, nis: float) -> bool:
+        """Count a rejection, or accept anyway if the stream has rejected all for too long."""
+        if gate.run_start_s is None:
+            gate.run_start_s = t_s
+        if t_s - gate.run_start_s <= self.reopen_gate_s:
+            gate.rejected += 1
+            gate.times.append(t_s)
+            return False
+        gate.forced += 1
+        logger.warning(
+            "ekf: %s rejected every measurement since t=%.2f s; accepting one at t=%.2f s (NIS %.1f)",
+            gate.name,
+            gate.run_start_s,
+            t_s,
+            nis,
+        )
+        return True
+
+
+def station_update(
+    flt: GatedFilter,
+    t: float,
+    model: GroundAerModel,
+    z: FloatArray,
+    sigma: FloatArray,
+    gates: dict[str, StreamGate],
+) -> int:
+    """Range and azimuth/elevation update of one station epoch, range and angles gated apart."""
+    x = flt.x
+    H = np.zeros((3, N_STATES))
+    H[:, P_], H[:, TH_] = model.jacobian(x.enu_p, x.enu_R_body)
+    r = -model.residual(model.predict(x.enu_p, x.enu_R_body), z)
+    sid = model.station_id
+    blocks = (Block(slice(0, 1), gates[f"{sid}_range"]), Block(slice(1, 3), gates[f"{sid}_angles"]))
+    return flt.update(t, r, H, np.diag(sigma**2), blocks)
