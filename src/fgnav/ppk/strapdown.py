@@ -1,0 +1,374 @@
+# SPDX-License-Identifier: BSD-3-Clause
+# Copyright the fgnav developers
+"""Strapdown mechanization in the local ENU frame and the error-state transition of the EKF.
+
+Mechanization (the simulator's model, :func:`fgnav.sim.trajectory.imu_from_attitude_velocity`):
+
+.. math::
+    \\dot R = R\\,[\\omega_{ib}^b - b_g]_\\times - [\\omega_{ie}]_\\times R, \\qquad
+    \\dot v = R\\,(f^b - b_a) + g - 2\\,\\omega_{ie} \\times v, \\qquad \\dot p = v
+
+with ``R = enu_R_body``, gravity ``g = [0, 0, -gravity]`` and the Earth rate ``omega_ie`` in ENU.
+Each IMU piece (a sample, or the part of it up to an aiding epoch) has constant rates, so the
+attitude is exact, ``R_j = Exp(-omega_ie tau_j) R_a prod Exp(w_k dt_k)``; the specific force
+gets the first-order rotation compensation ``f + 1/2 (w dt) x f`` of the piece (an interval
+average rotating with the body); Coriolis uses the mid-piece velocity.
+
+Error state (15, in this order): ENU position [m], ENU velocity [m/s], attitude error ``dtheta``
+as a body-frame right perturbation ``R_true = R Exp(dtheta)`` [rad], accelerometer bias
+[m/s^2], gyro bias [rad/s] (the measurement models' Jacobians use the same perturbation).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from fgnav._typing import Array3, FloatArray, Mat3, Vec3
+from fgnav.frames import skew
+
+N_STATES = 15
+P_, V_, TH_, BA_, BG_ = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12), slice(12, 15)
+_I3 = np.eye(3)
+
+
+def hat(v: Array3) -> FloatArray:
+    """(N, 3) vectors to (N, 3, 3) cross-product matrices."""
+    out = np.zeros((len(v), 3, 3))
+    out[:, 0, 1], out[:, 0, 2] = -v[:, 2], v[:, 1]
+    out[:, 1, 0], out[:, 1, 2] = v[:, 2], -v[:, 0]
+    out[:, 2, 0], out[:, 2, 1] = -v[:, 1], v[:, 0]
+    return out
+
+
+def cross_rows(a: Array3, b: Array3) -> Array3:
+    """Row-wise cross product of (N, 3) arrays (``np.cross`` has a large per-call overhead)."""
+    out = np.empty_like(a)
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
+
+
+def exp_so3(phi: Array3) -> FloatArray:
+    """Rodrigues' formula, vectorized: (N, 3) rotation vectors [rad] to (N, 3, 3) matrices.
+
+    ``Exp(phi) = (1 - b th^2) I + a [phi]x + b phi phi^T`` with ``a = sin(th)/th`` and
+    ``b = (1 - cos(th))/th^2`` (Taylor series below 0.05 rad, exact to 1e-14).
+    """
+    th2 = np.einsum("ni,ni->n", phi, phi)
+    if th2.max(initial=0.0) < 2.5e-3:
+        a = 1.0 - th2 / 6.0 * (1.0 - th2 / 20.0)
+        b = 0.5 - th2 / 24.0 * (1.0 - th2 / 30.0)
+    else:
+        th = np.sqrt(th2)
+        safe = np.where(th < 1e-6, 1.0, th)
+        a = np.where(th < 1e-6, 1.0 - th2 / 6.0, np.sin(safe) / safe)
+        b = np.where(th < 1e-6, 0.5 - th2 / 24.0, (1.0 - np.cos(safe)) / (safe * safe))
+    out = (b[:, None, None] * phi[:, :, None]) * phi[:, None, :]
+    d = 1.0 - b * th2
+    ax, ay, az = a * phi[:, 0], a * phi[:, 1], a * phi[:, 2]
+    out[:, 0, 0] += d
+    out[:, 1, 1] += d
+    out[:, 2, 2] += d
+    out[:, 0, 1] -= az
+    out[:, 1, 0] += az
+    out[:, 0, 2] += ay
+    out[:, 2, 0] -= ay
+    out[:, 1, 2] -= ax
+    out[:, 2, 1] += ax
+    return out
+
+
+def prefix_products(M: FloatArray) -> FloatArray:
+    """(N, 3, 3) running products ``M_0 M_1 ... M_j`` (Hillis-Steele scan: log2(N) batched steps)."""
+    C = M.copy()
+    shift = 1
+    while shift < len(C):
+        C[shift:] = C[:-shift] @ C[shift:]
+        shift *= 2
+    return C
+
+
+def exp3(phi: Vec3) -> Mat3:
+    """Rodrigues' formula for one rotation vector [rad]."""
+    th = math.sqrt(float(phi @ phi))
+    K = skew(phi)
+    if th < 1e-6:
+        return _I3 + K + 0.5 * (K @ K)
+    return _I3 + math.sin(th) / th * K + (1.0 - math.cos(th)) / (th * th) * (K @ K)
+
+
+@dataclass(frozen=True)
+class NavState:
+    """Nominal navigation state of the IMU reference point.
+
+    Attributes:
+        enu_p: position in ENU [m] (3,).
+        enu_v: velocity in ENU [m/s] (3,).
+        enu_R_body: attitude (3, 3).
+        bias_acc: accelerometer bias, body frame [m/s^2] (3,).
+        bias_gyro: gyro bias, body frame [rad/s] (3,).
+    """
+
+    enu_p: Vec3
+    enu_v: Vec3
+    enu_R_body: Mat3
+    bias_acc: Vec3
+    bias_gyro: Vec3
+
+    def corrected(self, dx: FloatArray) -> NavState:
+        """The state with the error estimate ``dx`` (15,) injected (attitude: ``R Exp(dtheta)``)."""
+        return NavState(
+            enu_p=self.enu_p + dx[P_],
+            enu_v=self.enu_v + dx[V_],
+            enu_R_body=self.enu_R_body @ exp3(dx[TH_]),
+            bias_acc=self.bias_acc + dx[BA_],
+            bias_gyro=self.bias_gyro + dx[BG_],
+        )
+
+
+@dataclass(frozen=True)
+class Increment:
+    """What the covariance step needs from a mean propagation over ``dt_s``.
+
+    Attributes:
+        dt_s: length of the step [s].
+        sum_R_dt: ``int enu_R_body dt`` [s] (3, 3).
+        sum_f_dt: ``int enu_R_body f dt``, velocity change from specific force [m/s] (3,).
+    """
+
+    dt_s: float
+    sum_R_dt: Mat3
+    sum_f_dt: Vec3
+
+
+@dataclass(frozen=True)
+class Pieces:
+    """Bias-free increments of every IMU piece, computed once for the whole flight.
+
+    Attributes:
+        dt_s: (M,) piece lengths [s].
+        gyro_body: (M, 3) angular rate of each piece's sample [rad/s].
+        step_R: (M, 3, 3) ``Exp(gyro dt)``.
+        accel_comp: (M, 3) specific force with the piece's rotation compensation
+            ``f + 1/2 (gyro dt) x f`` [m/s^2].
+    """
+
+    dt_s: FloatArray
+    gyro_body: Array3
+    step_R: FloatArray
+    accel_comp: Array3
+
+    @classmethod
+    def build(cls, accel_body: Array3, gyro_body: Array3, dt_s: FloatArray) -> Pieces:
+        """From each piece's calibrated sample: (M, 3) [m/s^2], (M, 3) [rad/s], (M,) [s]."""
+        th = gyro_body * dt_s[:, None]
+        return cls(
+            dt_s=dt_s,
+            gyro_body=gyro_body,
+            step_R=exp_so3(th),
+            accel_comp=accel_body + 0.5 * cross_rows(th, accel_body),
+        )
+
+
+def propagate(
+    state: NavState, pieces: Pieces, start: int, stop: int, *, gravity: float, omega_ie_enu: Vec3
+) -> tuple[NavState, Increment]:
+    """Propagate the nominal state over the pieces ``start:stop``.
+
+    The state's biases enter to first order in ``bias * dt``: ``Exp((w - b_g) dt) = Exp(w dt)
+    (I - [b_g dt]x)`` and ``f - b_a`` (the dropped terms are products of the bias with the
+    piece's rotation, below 1e-9 rad and 1e-6 m/s^2 per piece for biases of 1e-3 rad/s and
+    0.05 m/s^2 at 100 Hz).
+
+    Args:
+        state: state at the start.
+        pieces: the flight's piece increments.
+        start: first piece.
+        stop: one past the last piece.
+        gravity: local gravity magnitude [m/s^2].
+        omega_ie_enu: Earth rate in ENU [rad/s] (3,).
+
+    Returns:
+        The state at the end and the step's :class:`Increment`.
+    """
+    dt_s = pieces.dt_s[start:stop]
+    m = len(dt_s)
+    dR = pieces.step_R[start:stop] @ (_I3[None] - dt_s[:, None, None] * skew(state.bias_gyro)[None])
+    f = pieces.accel_comp[start:stop] - state.bias_acc
+    C = np.empty((m + 1, 3, 3))
+    C[0] = _I3
+    C[1:] = prefix_products(dR)
+    tau = np.concatenate([[0.0], np.cumsum(dt_s)])
+    RC = state.enu_R_body[None] @ C
+    # Earth rotation: exact at the end; first order inside the step (|omega_ie tau| < 1e-4 rad)
+    R = RC - tau[:, None, None] * (skew(omega_ie_enu)[None] @ RC)
+    R[-1] = exp3(-tau[-1] * omega_ie_enu) @ RC[-1]
+    R0 = R[:-1]
+    f_dt = np.einsum("nij,nj->ni", R0, f) * dt_s[:, None]
+    g_dt = np.outer(dt_s, [0.0, 0.0, -gravity])
+    dv0 = f_dt + g_dt
+    v0 = (
+        state.enu_v + np.cumsum(dv0, axis=0) - dv0
+    )  # velocity at the start of each piece (no Coriolis)
+    dv = dv0 - 2.0 * ((v0 + 0.5 * dv0) @ skew(omega_ie_enu).T) * dt_s[:, None]
+    v_end = state.enu_v + dv.sum(axis=0)
+    v_start = state.enu_v + np.cumsum(dv, axis=0) - dv
+    dp = (v_start + 0.5 * dv) * dt_s[:, None]
+    new = NavState(
+        enu_p=state.enu_p + dp.sum(axis=0),
+        enu_v=v_end,
+        enu_R_body=R[-1],
+        bias_acc=state.bias_acc,
+        bias_gyro=state.bias_gyro,
+    )
+    inc = Increment(
+        dt_s=float(tau[-1]), sum_R_dt=np.einsum("nij,n->ij", R0, dt_s), sum_f_dt=f_dt.sum(axis=0)
+    )
+    return new, inc
+
+
+def carry_attitude(
+    t_s: FloatArray,
+    gyro_body: Array3,
+    t_from: float,
+    t_to: float,
+    enu_R_body: Mat3,
+    omega_ie_enu: Vec3,
+) -> Mat3:
+    """Carry an attitude from ``t_from`` to ``t_to`` (either direction) with the gyros, vectorized.
+
+    Same result as :func:`fgnav.calib.align.propagate_attitude` (whole samples between the
+    interval indices, Earth rate removed), computed with one prefix product instead of a
+    per-sample loop.
+
+    Args:
+        t_s: (N,) IMU stamps [s].
+        gyro_body: (N, 3) calibrated angular rate [rad/s].
+        t_from: epoch of ``enu_R_body`` [s].
+        t_to: target epoch [s].
+        enu_R_body: attitude at ``t_from`` (3, 3).
+        omega_ie_enu: Earth rate in ENU [rad/s].
+    """
+    n = len(t_s)
+    i_from = int(np.clip(np.searchsorted(t_s, t_from), 0, n - 1))
+    i_to = int(np.clip(np.searchsorted(t_s, t_to), 0, n - 1))
+    lo, hi = sorted((i_from, i_to))
+    if hi == lo:
+        return enu_R_body
+    dt = t_s[lo + 1 : hi + 1] - t_s[lo:hi]
+    C = prefix_products(exp_so3(gyro_body[lo + 1 : hi + 1] * dt[:, None]))[-1]
+    E = exp3(-float(dt.sum()) * omega_ie_enu)
+    if i_to > i_from:  # R_to = Exp(-w_ie T) R_from C
+        return E @ enu_R_body @ C
+    return E.T @ enu_R_body @ C.T  # R_from = E R_to C  =>  R_to = E^T R_from C^T
+
+
+@dataclass(frozen=True)
+class ImuNoise:
+    """Continuous-time white-noise spectral densities (Kalibr-style parameters squared).
+
+    Attributes:
+        accel: accelerometer noise PSD [(m/s^2)^2/Hz].
+        gyro: gyro noise PSD [(rad/s)^2/Hz].
+        accel_bias: accelerometer bias random-walk PSD [(m/s^3)^2/Hz].
+        gyro_bias: gyro bias random-walk PSD [(rad/s^2)^2/Hz].
+    """
+
+    accel: float
+    gyro: float
+    accel_bias: float
+    gyro_bias: float
+
+    @classmethod
+    def from_densities(
+        cls,
+        accelerometer_noise_density: float,
+        gyroscope_noise_density: float,
+        accelerometer_random_walk: float,
+        gyroscope_random_walk: float,
+    ) -> ImuNoise:
+        """From the rig's densities [m/s^2/sqrt(Hz)], [rad/s/sqrt(Hz)], [m/s^3/sqrt(Hz)], [rad/s^2/sqrt(Hz)]."""
+        return cls(
+            accelerometer_noise_density**2,
+            gyroscope_noise_density**2,
+            accelerometer_random_walk**2,
+            gyroscope_random_walk**2,
+        )
+
+    def matrix(self) -> FloatArray:
+        """Continuous process-noise matrix ``G Qc G^T`` (15, 15) in error-state order."""
+        q = np.zeros(N_STATES)
+        q[V_], q[TH_], q[BA_], q[BG_] = self.accel, self.gyro, self.accel_bias, self.gyro_bias
+        return np.diag(q)
+
+
+def error_transition(
+    inc: Increment, R_start: Mat3, R_end: Mat3, omega_ie_enu: Vec3, noise: ImuNoise
+) -> tuple[FloatArray, FloatArray]:
+    """Discrete transition ``Phi`` and process noise ``Q_d`` of the error state over one step.
+
+    The continuous error dynamics are written with the attitude error in ENU, ``psi = R dtheta``,
+    where they are simplest: ``dp' = dv``, ``dv' = A psi + B dba - 2[w_ie]x dv + noise``,
+    ``psi' = -[w_ie]x psi + B dbg + noise``, with ``A = -[f_n]x`` and ``B = -R`` averaged over the
+    step from the summed increments. Without the Earth-rate terms this system is nilpotent, so
+    ``Phi = I + F dt + F^2 dt^2/2 + F^3 dt^3/6`` and the Van Loan integral ``Q_d = int_0^dt
+    Phi(s) Qc Phi(s)^T ds`` have the closed forms below (exact for the averaged system; the
+    Earth rate enters ``Phi`` to first order, its effect on ``Q_d`` is below 1e-4 relative).
+    The noise is isotropic, so ``B B^T = I``. Both matrices are then expressed in the body-frame
+    attitude error ``dtheta = R^T psi`` at the step's start and end.
+
+    Args:
+        inc: the step's increments from :func:`propagate`.
+        R_start: attitude at the start of the step (3, 3).
+        R_end: attitude at the end (3, 3).
+        omega_ie_enu: Earth rate [rad/s] (3,).
+        noise: the IMU's spectral densities.
+
+    Returns:
+        ``(Phi, Q_d)``, each (15, 15), error-state order p, v, dtheta, b_a, b_g.
+    """
+    d = inc.dt_s
+    d2, d3, d4, d5 = d * d, d**3, d**4, d**5
+    A = -skew(inc.sum_f_dt / d)
+    B = -inc.sum_R_dt / d
+    AB = A @ B
+    Om = skew(omega_ie_enu)
+    Phi = np.eye(N_STATES)
+    Phi[P_, V_] = d * _I3
+    Phi[P_, TH_] = A * (d2 / 2)
+    Phi[P_, BA_] = B * (d2 / 2)
+    Phi[P_, BG_] = AB * (d3 / 6)
+    Phi[V_, V_] -= 2.0 * d * Om
+    Phi[V_, TH_] = A * d
+    Phi[V_, BA_] = B * d
+    Phi[V_, BG_] = AB * (d2 / 2)
+    Phi[TH_, TH_] -= d * Om
+    Phi[TH_, BG_] = B * d
+    qa, qg, qba, qbg = noise.accel, noise.gyro, noise.accel_bias, noise.gyro_bias
+    AAt = A @ A.T
+    Q = np.zeros((N_STATES, N_STATES))
+    Q[P_, P_] = (qa * d3 / 3 + qba * d5 / 20) * _I3 + (qg * d5 / 20 + qbg * d**7 / 252) * AAt
+    Q[P_, V_] = (qa * d2 / 2 + qba * d4 / 8) * _I3 + (qg * d4 / 8 + qbg * d**6 / 72) * AAt
+    Q[P_, TH_] = (qg * d3 / 6 + qbg * d5 / 30) * A
+    Q[P_, BA_] = (qba * d3 / 6) * B
+    Q[P_, BG_] = (qbg * d4 / 24) * AB
+    Q[V_, V_] = (qa * d + qba * d3 / 3) * _I3 + (qg * d3 / 3 + qbg * d5 / 20) * AAt
+    Q[V_, TH_] = (qg * d2 / 2 + qbg * d4 / 8) * A
+    Q[V_, BA_] = (qba * d2 / 2) * B
+    Q[V_, BG_] = (qbg * d3 / 6) * AB
+    Q[TH_, TH_] = (qg * d + qbg * d3 / 3) * _I3
+    Q[TH_, BG_] = (qbg * d2 / 2) * B
+    Q[BA_, BA_] = qba * d * _I3
+    Q[BG_, BG_] = qbg * d * _I3
+    iu = np.triu_indices(N_STATES, 1)
+    Q[iu[1], iu[0]] = Q[iu]
+    # nav-frame attitude error -> body frame at the ends: x_nav = T x_body, T = diag(I, I, R, I, I)
+    Phi[:, TH_] = Phi[:, TH_] @ R_start
+    Phi[TH_, :] = R_end.T @ Phi[TH_, :]
+    Q[:, TH_] = Q[:, TH_] @ R_end
+    Q[TH_, :] = R_end.T @ Q[TH_, :]
+    return Phi, Q
