@@ -482,3 +482,5 @@ def radar(
         return apply_radar(r, cal, station, source=str(radar_log))
 
     _write(rig_path, upd, yes)
+
+from fgnav.cli import calib_lever as _calib_lever  # noqa: E402,F401  (registers `fgnav calib lever-arm`)
