@@ -1,0 +1,65 @@
+"""End to end on real data: the rtklibexplorer car drive (100 Hz MEMS IMU, 4 Hz RTK).
+
+GNSS is decimated to 1 Hz and withheld over three 20-30 s windows; the smoothed trajectory is
+scored against the withheld RTK-fixed epochs (cm-level). The rig is written from the author's
+published extrinsics and noise (shared/data/SOURCES.md, docs/importers.md).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fgnav.frames import geodetic2enu, rpy2matrix
+from fgnav.io import read_log
+from fgnav.io.flight import Flight
+from fgnav.ppk.batch import BatchOptions, solve_batch
+from fgnav.rig import DEG, GnssConfig, ImuConfig, Rig
+
+WINDOWS = ((120.0, 20.0), (260.0, 25.0), (420.0, 30.0))
+
+
+def drive_rig() -> Rig:
+    R = rpy2matrix(0.0, -6.79 * DEG, 174.65 * DEG)  # orientation (180, 0, 180) + misalignment, in FLU
+    return Rig(
+        imu=ImuConfig(body_R_imu=tuple(tuple(float(x) for x in r) for r in R),
+                      # published PSDs (0.0038 deg/s/sqrt(Hz), 70 ug/sqrt(Hz)) x3 for vehicle vibration
+                      accelerometer_noise_density=3 * 6.9e-4, accelerometer_random_walk=1e-4,
+                      gyroscope_noise_density=3 * 6.6e-5, gyroscope_random_walk=1e-5,
+                      accel_bias_sigma=0.05, gyro_bias_sigma=0.2 * DEG, time_offset_s=-0.125),
+        gnss=GnssConfig(lever_arm=(0.0, 0.05, 0.0), sigma_pos=(0.02, 0.02, 0.04), sigma_vel=(0.05, 0.05, 0.05)))
+
+
+@pytest.fixture(scope="module")
+def drive(shared_data: Path):  # type: ignore[no-untyped-def]
+    d = shared_data / "rtklibexplorer_GNSS_IMU" / "drive_0708"
+    return read_log(d / "imu_1934.csv", extra=[d / "gnss_1934_sf.pos"])
+
+
+def test_outage_errors_are_metres_not_tens(drive) -> None:  # type: ignore[no-untyped-def]
+    g = drive.gnss
+    t = g["t"].to_numpy()
+    one_hz = np.r_[True, np.diff(np.floor(t)) > 0]
+    inwin = np.zeros(len(t), bool)
+    for a, length in WINDOWS:
+        inwin |= (t - t[0] >= a) & (t - t[0] < a + length)
+    flight = Flight(imu=drive.imu, gnss=g[one_hz & ~inwin].reset_index(drop=True), meta=drive.meta)
+    rig = drive_rig()
+    sol = solve_batch(flight, rig, BatchOptions(max_node_spacing_s=0.25))
+    tr = sol.trajectory
+    ref = g[inwin & (g["q"] == 1)]
+    tref = ref["t"].to_numpy()
+    enu = geodetic2enu(ref["lat"].to_numpy(), ref["lon"].to_numpy(), ref["h"].to_numpy(), tr.origin)
+    p = np.column_stack([np.interp(tref, tr.t_s, tr.enu_p[:, i]) for i in range(3)])
+    Rn = tr.enu_R_body[np.clip(np.searchsorted(tr.t_s, tref), 0, len(tr.t_s) - 1)]
+    err = p + Rn @ np.array(rig.gnss.lever_arm) - enu
+    for a, length in WINDOWS:
+        m = (tref - t[0] >= a) & (tref - t[0] < a + length)
+        assert m.sum() > 4 * length - 8  # the withheld 4 Hz fixes
+        eh = np.hypot(err[m, 0], err[m, 1])
+        # measured: mean 0.3-0.8 m, max <= 1.5 m over 20-30 s; a broken mounting, lever arm or
+        # time offset gives tens of metres
+        assert eh.mean() < 2.0 and eh.max() < 4.0, (a, eh.mean(), eh.max())
+        assert np.abs(err[m, 2]).max() < 2.0
