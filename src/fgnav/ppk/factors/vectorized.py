@@ -210,8 +210,28 @@ class StationRows:
         return out
 
 
+class _ScaledRows:
+    """Shared cost of 3-D rows whose residual ``_res`` is whitened by ``sigma * scale``."""
+
+    scale: np.ndarray
+    loss: RobustLoss | None
+
+    def _res(self, values: gtsam.Values) -> tuple[FloatArray, FloatArray]:
+        raise NotImplementedError
+
+    def norms(self, values: gtsam.Values) -> FloatArray:
+        """(M,) whitened norms with the nominal sigma (no down-weighting, non-robust)."""
+        r, _ = self._res(values)
+        return np.linalg.norm(r * self.scale[:, None], axis=1)
+
+    def error(self, values: gtsam.Values) -> float:
+        """Total robust cost."""
+        r, _ = self._res(values)
+        return float(robust_rho_weight(np.linalg.norm(r, axis=1), self.loss)[0].sum())
+
+
 @dataclass
-class GnssVelocityRows:
+class GnssVelocityRows(_ScaledRows):
     """GNSS velocity factors ``v + R (w x l) - z`` on (pose, velocity).
 
     Attributes:
@@ -254,16 +274,6 @@ class GnssVelocityRows:
         e = v + np.einsum("nij,nj->ni", R, self._c(values)) - self.z
         return e / (self.sigma * self.scale[:, None]), R
 
-    def norms(self, values: gtsam.Values) -> FloatArray:
-        """(M,) whitened norms with the nominal sigma (no down-weighting, non-robust)."""
-        r, _ = self._res(values)
-        return np.linalg.norm(r * self.scale[:, None], axis=1)
-
-    def error(self, values: gtsam.Values) -> float:
-        """Total robust cost."""
-        r, _ = self._res(values)
-        return float(robust_rho_weight(np.linalg.norm(r, axis=1), self.loss)[0].sum())
-
     def linearize(self, values: gtsam.Values) -> list[gtsam.JacobianFactor]:
         """One ``JacobianFactor`` on (pose, velocity) per epoch."""
         r, R = self._res(values)
@@ -285,7 +295,7 @@ class GnssVelocityRows:
 
 
 @dataclass
-class GnssPositionRows:
+class GnssPositionRows(_ScaledRows):
     """GNSS antenna position factors ``p + R l (+ g) - z`` (paper eq. 3).
 
     With a Gauss-Markov error model each epoch has a state ``g`` (key ``G(j)``) for the correlated
@@ -326,16 +336,6 @@ class GnssPositionRows:
         if self.g_keys is not None:
             e += np.array([values.atVector(int(k)) for k in self.g_keys]).reshape(-1, 3)
         return e / (self.sigma * self.scale[:, None]), R
-
-    def norms(self, values: gtsam.Values) -> FloatArray:
-        """(M,) whitened norms with the nominal sigma (non-robust)."""
-        r, _ = self._res(values)
-        return np.linalg.norm(r * self.scale[:, None], axis=1)
-
-    def error(self, values: gtsam.Values) -> float:
-        """Total robust cost."""
-        r, _ = self._res(values)
-        return float(robust_rho_weight(np.linalg.norm(r, axis=1), self.loss)[0].sum())
 
     def linearize(self, values: gtsam.Values) -> list[gtsam.JacobianFactor]:
         """One ``JacobianFactor`` per epoch on the pose (and the error state)."""
