@@ -236,7 +236,9 @@ def test_truncated_ros2_mcap_bag_partial(tmp_path: Path, data: Path) -> None:
     shutil.copytree(src, dst)
     m = dst / "test1_ros2_mcap.mcap"
     m.write_bytes(m.read_bytes()[: m.stat().st_size * 2 // 3])
-    with pytest.raises(LogFormatError, match=r"test1_ros2_mcap\.mcap: message \d+: .*truncated.*--allow-partial"):
+    with pytest.raises(
+        LogFormatError, match=r"test1_ros2_mcap\.mcap: message \d+: .*truncated.*--allow-partial"
+    ):
         read_log(dst)
     with pytest.raises(LogFormatError, match=r"\.mcap: message \d+: the file is truncated"):
         read_log(m)
@@ -260,3 +262,46 @@ def test_corrupt_chunk_in_ros1_bag(tmp_path: Path, data: Path) -> None:
         read_log(bad)
     f = read_log(bad, ImportOptions(allow_partial=True))
     assert 5000 < len(f.imu) < 11865 and "messages skipped" in f.meta["partial"]
+
+
+@pytest.mark.parametrize("compression", [None, "bz2", "lz4"])
+def test_direct_ros1_reader_matches_rosbags(tmp_path: Path, ros, compression: str | None) -> None:
+    """fgnav's index-driven ROS 1 reader against rosbags on bags with small chunks and two
+    publishers on one topic (two connections)."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.rosbag1 import Writer
+
+    ts, t0 = ros.ts1, 1_650_000_000_000_000_000
+    path = tmp_path / "c.bag"
+    w = Writer(path)
+    if compression:
+        w.set_compression(getattr(Writer.CompressionFormat, compression.upper()))
+    w.chunk_threshold = 4000  # many small chunks (rosbags has no setter)
+    with w:
+        a = w.add_connection("/imu", "sensor_msgs/msg/Imu", typestore=ts, callerid="/a")
+        b = w.add_connection("/imu", "sensor_msgs/msg/Imu", typestore=ts, callerid="/b")
+        f = w.add_connection("/fix", "sensor_msgs/msg/NavSatFix", typestore=ts)
+        for i in range(500):
+            ns = t0 + i * 4_000_000
+            msg = ros.imu(ts, ns, [i * 1e-3, 0.0, 9.8], [0.0, 0.0, i * 1e-4], ros1=True)
+            w.write(a if i % 3 else b, ns, ts.serialize_ros1(msg, "sensor_msgs/msg/Imu"))
+            if i % 100 == 0:
+                w.write(
+                    f,
+                    ns,
+                    ts.serialize_ros1(
+                        ros.fix(ts, ns, 10.0, 20.0, i, ros1=True), "sensor_msgs/msg/NavSatFix"
+                    ),
+                )
+    ref = []
+    with AnyReader([path]) as r:
+        for con, _, raw in r.messages(connections=[c for c in r.connections if c.topic == "/imu"]):
+            m = r.deserialize(raw, con.msgtype)
+            ref.append(
+                (m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m.linear_acceleration.x)
+            )
+    flight = read_log(path)
+    assert flight.meta["notes"][0].startswith("ROS 1 bag read through its index")
+    assert len(flight.imu) == len(ref) == 500
+    np.testing.assert_array_equal(flight.imu["ax"], [x for _, x in sorted(ref)])
+    assert flight.gnss["h"].tolist() == [0.0, 100.0, 200.0, 300.0, 400.0]

@@ -64,6 +64,13 @@ def read_rosbag(path: Path, opts: ImportOptions) -> RawLog:
         log.path, log.format = str(path), "ros2-bag"
         log.notes.append(f"ROS 2 bag with mcap storage: {single.name} read with the mcap library")
         return log
+    if path.is_file() and path.suffix.lower() == ".bag":
+        from fgnav.io.ros1bag import Ros1Unsupported
+
+        try:
+            return _read_ros1_direct(path, opts)
+        except Ros1Unsupported as err:
+            logger.info("%s: %s; reading with rosbags", path, err)
     errors = (
         AnyReaderError,
         Ros1Error,
@@ -109,22 +116,10 @@ def read_rosbag(path: Path, opts: ImportOptions) -> RawLog:
         stamps: dict[str, list[int]] = {t: [] for t in cands}
         i = 0
         try:
-            skipped: list[str] = []
-            fast = (
-                None
-                if reader.is2
-                else _ros1_indexed(
-                    reader, set(roles), path, skipped if opts.allow_partial else None
-                )
-            )
-            if fast is not None:
-                raws, stamps = fast
-                partial = "; ".join(skipped) or None
-            else:
-                for i, (con, ts, raw) in enumerate(reader.messages()):
-                    stamps[con.topic].append(ts)
-                    if con.topic in raws:
-                        raws[con.topic].append(bytes(raw))
+            for i, (con, ts, raw) in enumerate(reader.messages()):
+                stamps[con.topic].append(ts)
+                if con.topic in raws:
+                    raws[con.topic].append(bytes(raw))
         except errors as err:
             msg = f"read stopped after {i} messages ({type(err).__name__}: {err})"
             if not opts.allow_partial:
@@ -183,91 +178,106 @@ def _single_mcap(path: Path) -> Path | None:
     return path / files[0]
 
 
-_U32 = struct.Struct("<I")
-_OP_MSGDATA = 2
+class _Deser:
+    """The two things :func:`_decode` needs from a reader: ``deserialize`` and ``is2``."""
+
+    is2 = False
+
+    def __init__(self, typestore: Any) -> None:
+        self.typestore = typestore
+
+    def deserialize(self, raw: bytes, msgtype: str) -> Any:
+        return self.typestore.deserialize_ros1(raw, msgtype)
 
 
-def _ros1_indexed(
-    reader: Any, wanted: set[str], path: Path, skipped: list[str] | None = None
-) -> tuple[dict[str, list[bytes]], dict[str, list[int]]] | None:
-    """Read ROS 1 payloads through the bag's own index.
+def _read_ros1_direct(path: Path, opts: ImportOptions) -> RawLog:
+    """ROS 1 bag through :mod:`fgnav.io.ros1bag` (index-driven, vectorized).
 
-    One decompression per chunk, no per-message objects, and no data read at all for the topics
-    fgnav does not use (their index stamps suffice).
-
-    Returns None when the rosbags reader does not expose the index (then the generic path runs).
-    Payloads of a topic come in file order, with the matching log stamps. With ``skipped`` given,
-    an unreadable chunk is left out and described there; without, it raises LogFormatError.
+    Raises:
+        Ros1Unsupported: a layout the direct reader does not handle (the caller uses rosbags).
+        LogFormatError: an unreadable chunk (unless ``allow_partial``) or message.
     """
-    readers = getattr(reader, "readers", [])
-    if len(readers) != 1 or not hasattr(readers[0], "indexes") or not hasattr(readers[0], "chunks"):
-        return None
-    r1 = readers[0]
-    stamps: dict[str, list[int]] = {}
-    entries: dict[str, list[Any]] = {}
-    for con in r1.connections:
-        idx = r1.indexes.get(con.id, [])
-        if con.topic in wanted:
-            entries.setdefault(con.topic, []).extend(idx)
-        else:
-            stamps.setdefault(con.topic, []).extend(e.time for e in idx)
-    raws: dict[str, list[bytes]] = {t: [] for t in wanted}
-    by_chunk: dict[int, list[tuple[int, str, int]]] = {}
-    for topic, es in entries.items():
-        for e in es:
-            by_chunk.setdefault(e.chunk_pos, []).append((e.offset, topic, e.time))
-    for topic in wanted:
-        stamps[topic] = []
-    done = {t: 0 for t in wanted}
-    for n_chunk, pos in enumerate(sorted(by_chunk)):
-        recs = sorted(by_chunk[pos])
-        try:
-            chunk = r1.chunks[pos]
-            r1.bio.seek(chunk.datapos)
-            data = r1.bio.read(chunk.datasize)
-            if len(data) != chunk.datasize:
-                raise EOFError("cut short")
-            buf = chunk.decompressor(data)
-            got = [_msgdata(buf, off) for off, _, _ in recs]
-        except (OSError, ValueError, EOFError, struct.error, IndexError, RuntimeError) as err:
-            topic = recs[0][1]
-            what = (
-                f"chunk {n_chunk} at byte {pos} (topic {topic} from message {done[topic]}) is "
-                f"unreadable ({type(err).__name__}: {err})"
-            )
-            if skipped is None:
-                raise LogFormatError(
-                    f"{path}: {what}; the bag is corrupt (use --allow-partial to skip the chunk)"
-                ) from err
-            skipped.append(f"{what}: {len(recs)} messages skipped")
-            logger.warning("%s: %s", path, skipped[-1])
-            continue
-        for (_, topic, ns), payload in zip(recs, got, strict=True):
-            raws[topic].append(payload)
-            stamps[topic].append(ns)
-            done[topic] += 1
-    return raws, stamps
+    from fgnav.io import ros1bag
 
+    try:
+        bag = ros1bag.open_index(path)
+        ts = ros1bag.typestore(bag)
+    except (
+        OSError,
+        EOFError,
+        KeyError,
+        ValueError,
+        IndexError,
+        struct.error,
+        UnicodeDecodeError,
+    ) as err:
+        raise ros1bag.Ros1Unsupported(
+            f"index not readable directly ({type(err).__name__}: {err})"
+        ) from err
+    except Exception as err:  # rosbags' msg parser raises its own errors on odd definitions
+        raise ros1bag.Ros1Unsupported(f"message definitions ({type(err).__name__}: {err})") from err
+    rdr = _Deser(ts)
+    by_topic: dict[str, list[int]] = {}
+    for c in bag.connections.values():
+        by_topic.setdefault(c.topic, []).append(c.cid)
+    counts = {cid: sum(n.get(cid, 0) for _, n in bag.chunks) for cid in bag.connections}
+    cands = [
+        Candidate(
+            t,
+            bag.connections[ids[0]].msgtype,
+            sum(counts[i] for i in ids),
+            _fields(rdr, bag.connections[ids[0]].msgtype),
+        )
+        for t, ids in by_topic.items()
+    ]
+    roles = assign_roles(cands, opts, path=str(path))
+    wanted = {cid for t in roles for cid in by_topic[t]}
+    bad: list[str] = []
 
-def _msgdata(buf: bytes, off: int) -> bytes:
-    """Payload of the message-data record at ``off`` of a chunk (connection records skipped)."""
-    while True:
-        hlen = _U32.unpack_from(buf, off)[0]
-        end = off + 4 + hlen
-        p, op = off + 4, -1
-        while p < end:
-            flen = _U32.unpack_from(buf, p)[0]
-            if buf[p + 4 : p + 7] == b"op=":
-                op = buf[p + 7]
-            p += 4 + flen
-        dlen = _U32.unpack_from(buf, end)[0]
-        if op == _OP_MSGDATA:
-            if end + 4 + dlen > len(buf):
-                raise ValueError("message record runs past its chunk")
-            return buf[end + 4 : end + 4 + dlen]
-        if op == -1 or dlen > len(buf):
-            raise ValueError(f"bad record header at chunk offset {off}")
-        off = end + 4 + dlen
+    def on_error(k: int, pos: int, err: Exception) -> None:
+        cids = [c for c in bag.chunks[k][1] if c in wanted] or list(bag.chunks[k][1])
+        first = sum(n.get(cids[0], 0) for _, n in bag.chunks[:k])
+        lost = sum(bag.chunks[k][1].values())
+        bad.append(
+            f"chunk {k} at byte {pos} (topic {bag.connections[cids[0]].topic} from message {first}) "
+            f"is unreadable ({type(err).__name__}: {err}); its {lost} messages skipped"
+        )
+
+    stamps, payloads = ros1bag.read_chunks(bag, wanted, on_error=on_error)
+    if bad and not opts.allow_partial:
+        raise LogFormatError(
+            f"{path}: {bad[0].split('; its')[0]}; the bag is corrupt (use --allow-partial to skip the chunk)"
+        )
+    for b in bad:
+        logger.warning("%s: %s", path, b)
+    streams = []
+    for topic, role in roles.items():
+        ids = by_topic[topic]
+        recv = np.concatenate([a for i in ids for a in stamps[i]] or [np.zeros(0, np.int64)])
+        raws = [p for i in ids for chunk in payloads[i] for p in chunk]
+        streams.append(
+            _decode(rdr, path, topic, bag.connections[ids[0]].msgtype, role, raws, recv, opts)
+        )
+    topics = [
+        TopicInfo(
+            t,
+            norm_msgtype(bag.connections[ids[0]].msgtype),
+            np.concatenate([a for i in ids for a in stamps[i]] or [np.zeros(0, np.int64)]),
+            roles.get(t),
+        )
+        for t, ids in by_topic.items()
+    ]
+    return RawLog(
+        path=str(path),
+        format="ros1-bag",
+        time_scale="unix",
+        streams=streams,
+        topics=topics,
+        partial="; ".join(bad) or None,
+        notes=[
+            "ROS 1 bag read through its index (fgnav.io.ros1bag); message definitions from the bag"
+        ],
+    )
 
 
 def _decode(
