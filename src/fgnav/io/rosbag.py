@@ -70,7 +70,7 @@ def read_rosbag(path: Path, opts: ImportOptions) -> RawLog:
         try:
             return _read_ros1_direct(path, opts)
         except Ros1Unsupported as err:
-            logger.info("%s: %s; reading with rosbags", path, err)
+            logger.debug("%s: %s; reading with rosbags", path, err)
     errors = (
         AnyReaderError,
         Ros1Error,
@@ -202,6 +202,8 @@ def _read_ros1_direct(path: Path, opts: ImportOptions) -> RawLog:
     try:
         bag = ros1bag.open_index(path)
         ts = ros1bag.typestore(bag)
+    except ros1bag.Ros1Unsupported:
+        raise
     except (
         OSError,
         EOFError,
