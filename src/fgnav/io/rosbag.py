@@ -1,9 +1,12 @@
 # SPDX-License-Identifier: BSD-3-Clause
 # Copyright the fgnav developers
-"""ROS 1 bags and ROS 2 bags (sqlite3 or mcap storage) through ``rosbags``' AnyReader.
+"""ROS 1 bags and ROS 2 bags (sqlite3 or mcap storage).
 
-Message definitions come from the bag itself (ROS 1 connection headers, ROS 2 mcap schemas,
-rosbag2 >= v8 metadata); types a bag does not define fall back to the ROS 2 Humble typestore.
+ROS 1 ``.bag`` files go through :mod:`fgnav.io.ros1bag` (index-driven), one-file ROS 2 bags with
+mcap storage through :mod:`fgnav.io.mcap_reader`; everything else, and any layout those do not
+handle, through ``rosbags``' AnyReader. Message definitions come from the bag itself (ROS 1
+connection headers, MCAP schemas, rosbag2 >= v8 metadata); types a bag does not define fall back
+to the ROS 2 Humble typestore.
 """
 
 from __future__ import annotations
