@@ -241,7 +241,7 @@ def _slow(buf: bytes, off: int) -> bytes:
 
 
 def typestore(bag: Ros1Bag) -> Any:
-    """A rosbags typestore with the message definitions stored in the bag."""
+    """Build a rosbags typestore from the message definitions stored in the bag."""
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
     types: dict[str, Any] = {}

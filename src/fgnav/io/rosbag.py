@@ -158,7 +158,7 @@ def read_rosbag(path: Path, opts: ImportOptions) -> RawLog:
 
 
 def _single_mcap(path: Path) -> Path | None:
-    """The storage file of a ROS 2 bag folder with exactly one ``.mcap`` file, else None."""
+    """Return the storage file of a ROS 2 bag folder with exactly one ``.mcap`` file, else None."""
     import yaml
 
     meta = path / "metadata.yaml"
@@ -178,7 +178,7 @@ def _single_mcap(path: Path) -> Path | None:
         or not (path / files[0]).is_file()
     ):
         return None
-    return path / files[0]
+    return path / str(files[0])
 
 
 class _Deser:
