@@ -305,3 +305,24 @@ def test_direct_ros1_reader_matches_rosbags(tmp_path: Path, ros, compression: st
     assert len(flight.imu) == len(ref) == 500
     np.testing.assert_array_equal(flight.imu["ax"], [x for _, x in sorted(ref)])
     assert flight.gnss["h"].tolist() == [0.0, 100.0, 200.0, 300.0, 400.0]
+
+
+def test_ros_gyro_in_deg_per_s_is_warned_not_converted(tmp_path: Path, ros) -> None:
+    from fgnav.io import GyroUnit
+
+    ts, t0 = ros.ts1, 1_700_000_000_000_000_000
+    items = [
+        (
+            "/imu",
+            "sensor_msgs/msg/Imu",
+            t0 + i * 10**7,
+            ros.imu(ts, t0 + i * 10**7, [0, 0, 9.8], [0, 0, 90.0 if i > 150 else 0.1], ros1=True),
+        )
+        for i in range(300)
+    ]
+    bag = ros.write_ros1(tmp_path / "d.bag", items)
+    f = read_log(bag)
+    assert f.imu["wz"].iloc[-1] == 90.0
+    assert any("declared in rad/s but exceed 10 rad/s" in w for w in f.meta["warnings"])
+    g = read_log(bag, ImportOptions(gyro_unit=GyroUnit.DEGPS))
+    assert g.imu["wz"].iloc[-1] == pytest.approx(np.pi / 2)

@@ -336,6 +336,6 @@ def _decode(
         source=topic,
         msgtype=msgtype,
         data=df,
-        accel_unit=AccelUnit.AUTO,
-        gyro_unit=GyroUnit.AUTO,
+        accel_unit=AccelUnit.AUTO,  # as for bags: g detected and converted, gyro kept rad/s
+        gyro_unit=GyroUnit.RADPS,
     )

@@ -315,12 +315,13 @@ def _decode(
         df = rows_from_messages(role, msgtype, topic, msgs, recv, path=str(path), mapping=mapping)
         if mapping is not None and mapping.station is not None:
             df["station"] = mapping.station
-    # REP-103 says SI; AUTO lets the static-segment check catch drivers that publish g or deg/s
+    # REP-103 says SI. The static |a| tells g from m/s^2 unambiguously, so a driver publishing g
+    # is converted; fast rotation cannot be told from deg/s, so gyro rates stay rad/s (warning only)
     return RawStream(
         role=role,
         source=topic,
         msgtype=norm_msgtype(msgtype),
         data=df,
         accel_unit=AccelUnit.AUTO,
-        gyro_unit=GyroUnit.AUTO,
+        gyro_unit=GyroUnit.RADPS,
     )
