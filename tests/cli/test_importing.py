@@ -131,7 +131,37 @@ def test_cli_choices_match_the_enums() -> None:
     from fgnav.cli.importing import import_cmd
     from fgnav.io.raw import AccelUnit, GyroUnit, StampSource
 
-    choices = {p.name: list(p.type.choices) for p in import_cmd.params if hasattr(p.type, "choices")}
+    choices = {
+        p.name: list(p.type.choices) for p in import_cmd.params if hasattr(p.type, "choices")
+    }
     assert choices["stamp"] == [e.value for e in StampSource]
     assert choices["accel_unit"] == [e.value for e in AccelUnit]
     assert choices["gyro_unit"] == [e.value for e in GyroUnit]
+
+
+def test_columns_mapping_file_and_ms_ticks(tmp_path: Path) -> None:
+    p = tmp_path / "log.csv"
+    rows = "\n".join(f"{1000 + 10 * i},0.0,0.0,1.0,0.1,0.0,0.0" for i in range(300))
+    p.write_text("tick,fx,fy,fz,gx,gy,gz\n" + rows + "\n")
+    m = tmp_path / "map.yaml"
+    m.write_text("t: tick\nax: fx\nay: fy\naz: fz\nwx: gx\nwy: gy\nwz: gz\n")
+    r = _run(
+        "import",
+        str(p),
+        "-o",
+        str(tmp_path / "o"),
+        "--columns",
+        str(m),
+        "--time-unit",
+        "ms",
+        "--gyro-unit",
+        "deg/s",
+    )
+    assert r.exit_code == 0, r.output
+    imu = pd.read_csv(tmp_path / "o" / "imu.csv")
+    assert imu["t"].iloc[1] - imu["t"].iloc[0] == pytest.approx(0.01)
+    assert imu["az"].iloc[0] == pytest.approx(9.80665)  # g detected from the static |a|
+    assert imu["wx"].iloc[0] == pytest.approx(0.1 * 3.141592653589793 / 180)
+    meta = yaml.safe_load((tmp_path / "o" / "flight.yaml").read_text())
+    assert any("converted from g" in s for s in meta["streams"]["imu"]["steps"])
+    assert meta["warnings"] and "look like g" in meta["warnings"][0]
