@@ -105,7 +105,7 @@ def allan(out: Path, seeds: int) -> None:
 
 def laser(out: Path, seeds: int) -> None:
     print("\n=== Laser ranging-and-angle (400 samples, 5 % outliers) ===")
-    worst_z, missed, false = 0.0, 0, 0
+    worst_z, missed, false, n_good = 0.0, 0, 0, 0
     for seed in range(seeds):
         folder = sim.write_laser_reference(out / f"laser_{seed}", seed=seed, overwrite=True)
         truth = yaml.safe_load((folder / "truth.yaml").read_text())
@@ -132,10 +132,11 @@ def laser(out: Path, seeds: int) -> None:
         flagged, true = set(np.flatnonzero(cal.outliers)), set(truth["outliers"])
         missed += len(true - flagged)
         false += len(flagged - true)
+        n_good += cal.n_samples - len(true)
     print(f"over {seeds} seed(s):")
     check("worst |error| / sigma", worst_z, 3.0, "sigma")
     check("injected outliers not flagged", missed, 0)
-    print(f"  (inliers flagged as outliers: {false} of {seeds * 380})")
+    print(f"  (inliers flagged as outliers: {false} of {n_good})")
 
 
 def radar(out: Path, seeds: int) -> None:
