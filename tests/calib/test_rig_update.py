@@ -87,6 +87,7 @@ def test_laser_and_radar_station_updates(rig_file):
     r2 = apply_radar(r1, rcal, "radar1")
     assert [s.id for s in r2.stations] == ["laser1", "radar1"]
     assert r2.station("radar1").kind is StationKind.RADAR
+    assert np.allclose(r2.station("radar1").enu_p_station(ref.origin), rcal.enu_p_radar, atol=1e-6)
     assert np.allclose(r2.station("radar1").R, rcal.enu_R_radar)
     assert r2.station("laser1") == st
     with pytest.raises(RigError, match="no station"):

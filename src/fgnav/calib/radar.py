@@ -95,6 +95,8 @@ class RadarCalibration:
         whitened: (N, 3) residuals over the eq. 6 sigmas.
         ranges: (N,) reference slant ranges [m].
         chi2: reduced chi-square of the inliers.
+        origin: ENU origin of the reference trajectory, the frame of ``enu_p_radar`` and ``rpy``
+            (lat [deg], lon [deg], h [m]).
     """
 
     enu_p_radar: Vec3
@@ -116,6 +118,7 @@ class RadarCalibration:
     whitened: FloatArray
     ranges: FloatArray
     chi2: float
+    origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     @property
     def enu_R_radar(self) -> Mat3:  # noqa: N802
@@ -350,4 +353,5 @@ def calibrate_radar(
         whitened=whit,
         ranges=rho,
         chi2=chi2,
+        origin=tuple(float(v) for v in reference.origin),  # type: ignore[arg-type]
     )

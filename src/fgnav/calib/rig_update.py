@@ -28,6 +28,7 @@ from fgnav.calib.laser import LaserCalibration, laser_geometry_dict
 from fgnav.calib.noise import NoiseCalibration
 from fgnav.calib.radar import RadarCalibration
 from fgnav.errors import RigError
+from fgnav.frames import enu2geodetic
 from fgnav.rig import Channel, Rig, Station, StationKind, load_rig, save_rig
 
 logger = logging.getLogger(__name__)
@@ -159,7 +160,11 @@ def apply_laser(rig: Rig, cal: LaserCalibration, station_id: str, *, source: str
 
 
 def apply_radar(rig: Rig, cal: RadarCalibration, station_id: str, *, source: str = "") -> Rig:
-    """Set (or add) a radar station: ENU position, orientation, channel errors and eq. 6 sigmas.
+    """Set (or add) a radar station: position, orientation, channel errors and eq. 6 sigmas.
+
+    The position is stored geodetic (converted at the reference trajectory's origin), so it stays
+    right whatever ENU origin the rig uses; the orientation is relative to the ENU axes at that
+    origin (ENU axes at another origin differ by about 1.6e-4 rad per km).
 
     Raises:
         RigError: if the station exists and is not a radar station.
@@ -171,8 +176,9 @@ def apply_radar(rig: Rig, cal: RadarCalibration, station_id: str, *, source: str
     sp = cal.sigma_poly
     new = dataclasses.replace(
         base,
-        position_enu=_t3(cal.enu_p_radar),
-        position_geodetic=None,
+        # geodetic, so the site stays right whatever ENU origin the rig and later flights use
+        position_enu=None,
+        position_geodetic=_t3(enu2geodetic(cal.enu_p_radar[None], cal.origin)[0]),
         enu_R_station=tuple(tuple(float(x) for x in row) for row in cal.enu_R_radar),
         range=Channel(cal.range_scale, cal.range_bias, _t3(sp[0])),
         azimuth=Channel(1.0, cal.azimuth_bias, _t3(sp[1])),
