@@ -52,7 +52,8 @@ def _stats_lines(
     res: np.ndarray, inliers: np.ndarray, names: Sequence[str], units: Sequence[float]
 ) -> str:
     lines = [
-        f"inlier residuals   {'rmse':>10}{'mean':>10}{'median':>10}{'std':>10}{'min':>10}{'max':>10}"
+        "inlier residuals   "
+        + "".join(f"{k:>10}" for k in ("rmse", "mean", "median", "std", "min", "max"))
     ]
     for k, (name, unit) in enumerate(zip(names, units, strict=True)):
         st = residual_stats(res[inliers, k] / unit)

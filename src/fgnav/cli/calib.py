@@ -350,6 +350,12 @@ def noise(
     type=click.Path(dir_okay=False, path_type=Path),
     help="Write the reference rows with residuals and outlier flags (CSV).",
 )
+@click.option(
+    "--trajectory",
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+    help="Reference trajectory: REFERENCE.csv is then a raw log (t, u_px, azimuth_raw_rad, "
+    "elevation_raw_rad) and the station pose comes from --rig.",
+)
 @click.option("-y", "--yes", is_flag=True, help="Write the rig without asking.")
 def laser(
     reference: Path,
@@ -359,6 +365,7 @@ def laser(
     loss: str,
     outlier_threshold: float,
     outliers_out: Path | None,
+    trajectory: Path | None,
     yes: bool,
 ) -> None:
     """Laser range (eq. 4-5) and angle calibration from REFERENCE.csv."""
@@ -369,15 +376,41 @@ def laser(
     from fgnav.calib.rig_update import apply_laser
     from fgnav.io.atomic import atomic_open
 
-    samples = read_laser_reference(reference)
+    if trajectory is None:
+        samples = read_laser_reference(reference)
+    else:
+        from fgnav.calib.laser_trajectory import laser_samples_from_trajectory, read_raw_laser_log
+        from fgnav.errors import CalibrationError, FgnavError
+        from fgnav.io.trajectory import read_trajectory
+        from fgnav.rig import load_rig
+
+        if rig_path is None or not rig_path.exists():
+            raise CalibrationError(
+                "--trajectory needs a --rig holding the laser station's surveyed pose"
+            )
+        try:
+            traj = read_trajectory(trajectory)
+        except FgnavError as err:
+            raise CalibrationError(str(err)) from err
+        samples = laser_samples_from_trajectory(
+            read_raw_laser_log(reference), traj, load_rig(rig_path).station(station)
+        )
     geo = read_laser_geometry(geometry) if geometry is not None else None
     cal = calibrate_laser(
         samples, geometry=geo, loss=LossKind(loss), outlier_threshold=outlier_threshold
     )
     click.echo(laser_table(cal))
     if outliers_out is not None:
-        df = pd.read_csv(reference, comment="#")
-        df = df.assign(
+        df = pd.DataFrame(
+            {
+                "u_px": samples.u_px,
+                "azimuth_raw_rad": samples.azimuth_raw,
+                "elevation_raw_rad": samples.elevation_raw,
+                "range_ref_m": samples.range_ref,
+                "azimuth_ref_rad": samples.azimuth_ref,
+                "elevation_ref_rad": samples.elevation_ref,
+            }
+        ).assign(
             res_range_m=cal.residuals[:, 0],
             res_azimuth_rad=cal.residuals[:, 1],
             res_elevation_rad=cal.residuals[:, 2],
