@@ -41,6 +41,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from fgnav._typing import FloatArray, Mat3, Vec3
+from fgnav.calib.rotations import expm_batch, integrate_rotation
 from fgnav.calib.statics import (
     StaticDetectionConfig,
     StaticSegment,
@@ -231,43 +232,6 @@ def _accel_unknown(
 # ------------------------------------------------------------------ gyroscope
 
 
-def _expm_batch(phi: FloatArray) -> FloatArray:
-    """Rodrigues' formula for (N, 3) rotation vectors -> (N, 3, 3)."""
-    th = np.linalg.norm(phi, axis=1)
-    small = th < 1e-8
-    ths = np.where(small, 1.0, th)
-    A = np.where(small, 1.0 - th**2 / 6.0, np.sin(ths) / ths)
-    B = np.where(small, 0.5 - th**2 / 24.0, (1.0 - np.cos(ths)) / ths**2)
-    K = np.zeros((len(phi), 3, 3))
-    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -phi[:, 2], phi[:, 1], -phi[:, 0]
-    K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = phi[:, 2], -phi[:, 1], phi[:, 0]
-    out: FloatArray = np.eye(3) + A[:, None, None] * K + B[:, None, None] * (K @ K)
-    return out
-
-
-def _ordered_product(R: FloatArray) -> Mat3:
-    """R[0] @ R[1] @ ... @ R[N-1] by pairwise reduction (vectorized)."""
-    while len(R) > 1:
-        if len(R) % 2:
-            R = np.concatenate([R, np.eye(3)[None]], axis=0)
-        R = R[0::2] @ R[1::2]
-    return R[0] if len(R) else np.eye(3)
-
-
-def integrate_rotation(t_s: FloatArray, omega: FloatArray) -> Mat3:
-    """Body-frame rotation over a record of angular rate (trapezoidal increments).
-
-    Args:
-        t_s: (N,) sample times [s].
-        omega: (N, 3) angular rate in the moving frame [rad/s].
-
-    Returns:
-        ``start_R_end`` (3, 3), the attitude at the last sample relative to the first.
-    """
-    dt = np.diff(t_s)[:, None]
-    return _ordered_product(_expm_batch(0.5 * (omega[1:] + omega[:-1]) * dt))
-
-
 def _level(up_imu: Vec3, heading: float) -> Mat3:
     """``enu_R_imu`` whose up axis in IMU axes is ``up_imu``, turned by ``heading`` about up."""
     u = up_imu / np.linalg.norm(up_imu)
@@ -299,7 +263,7 @@ class _GyroProblem:
             if i > 0:
                 t, w = self.rot_t[i - 1], self.rot_w[i - 1]
                 dR = integrate_rotation(t, w @ M.T - b)
-                E = _expm_batch((-self.w_ie * (t[-1] - t[0]))[None])[0]
+                E = expm_batch((-self.w_ie * (t[-1] - t[0]))[None])[0]
                 C = E @ C @ dR
                 out.append((C.T @ _E_UP - self.ups[i]) / self.up_sem[i])
             out.append((M @ self.rate_means[i] - b - C.T @ self.w_ie) / self.rate_sem[i])

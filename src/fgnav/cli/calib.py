@@ -18,11 +18,10 @@ from fgnav.rig import LossKind
 
 if TYPE_CHECKING:
     from fgnav.calib.rig_update import RigUpdate
-    from fgnav.calib.statics import StaticDetectionConfig, StaticSegment
+    from fgnav.calib.statics import StaticSegment
     from fgnav.rig import Rig
 
 _LOSSES = tuple(k.value for k in LossKind)
-_SIX_FACES = ("+Z", "+Y", "-Y", "+X", "-X", "-Z")
 
 
 @click.group()
@@ -148,7 +147,9 @@ def imu(
             )
         # find short pieces too, so that a face held too briefly is reported rather than missed
         wdet = StaticDetectionConfig(min_duration_s=min(2.0, min_still_s))
-        segs = _wizard(log, wdet, min_still_s, max_accel_std_m_s2, yes)
+        from fgnav.cli.calib_wizard import six_face_wizard
+
+        segs = six_face_wizard(log, wdet, min_still_s, max_accel_std_m_s2, yes)
     else:
         fl = load_flight(log)
         imu_df = fl.imu
@@ -191,77 +192,6 @@ def imu(
     for w in cal.warnings:
         click.echo(f"warning: {w}")
     _write(rig_path, lambda r: apply_imu_intrinsics(r, cal, source=str(log)), yes)
-
-
-def _wizard(
-    log: Path, det: StaticDetectionConfig, min_still_s: float, max_accel_std: float, yes: bool
-) -> list[StaticSegment]:
-    """Interactive six-face guide; returns the accepted segments in time order."""
-    import math
-
-    from fgnav.calib.statics import assess_segment, detect_static_segments, find_face_segment
-    from fgnav.errors import CalibrationError, FgnavError
-    from fgnav.io.flight import load_flight
-
-    click.echo(
-        f"Six-face calibration: six statics of at least {min_still_s:.0f} s, one per face, "
-        f"turning the IMU between them. Recording: {log}"
-    )
-    chosen: list[StaticSegment] = []
-    after = -math.inf
-    for k, face in enumerate(_SIX_FACES, start=1):
-        while True:
-            click.echo(
-                f"\nStep {k}/6: put the IMU with {face} up and hold it still "
-                f"for {min_still_s:.0f} s."
-            )
-            if not yes:
-                click.prompt("press Enter when done", default="", show_default=False)
-            try:
-                d = load_flight(log).imu  # re-read: the file may still be growing
-            except FgnavError as err:
-                if yes:
-                    raise
-                # a log being written can end in a partial row; let the user try again
-                click.echo(f"cannot read {log} yet: {err}")
-                seg, problems = None, ["the log could not be read"]
-            else:
-                segs = detect_static_segments(
-                    d["t"].to_numpy(),
-                    d[["ax", "ay", "az"]].to_numpy(),
-                    d[["wx", "wy", "wz"]].to_numpy(),
-                    config=det,
-                )
-                seg = find_face_segment(segs, face, after_t_s=after)
-                problems = assess_segment(
-                    seg, face, min_duration_s=min_still_s, max_accel_std=max_accel_std
-                )
-            if seg is not None:
-                click.echo(
-                    f"{seg.describe()}, "
-                    f"{'ok' if not problems else 'NOT ok: ' + '; '.join(problems)}"
-                )
-            else:
-                click.echo(f"{face}: {problems[0]} after t = {max(after, 0.0):.1f} s")
-            if not problems:
-                break
-            if yes:
-                raise CalibrationError(f"face {face}: {'; '.join(problems)}")
-            act = click.prompt(
-                "redo this face, accept it anyway, or quit",
-                default="redo",
-                type=click.Choice(["redo", "accept", "quit"]),
-            )
-            if act == "quit":
-                raise click.Abort()
-            if act == "accept" and seg is not None:
-                break
-            if act == "accept":
-                click.echo("nothing to accept: redo the face")
-        assert seg is not None
-        chosen.append(seg)
-        after = seg.t_end_s
-    return chosen
 
 
 @calib.command()
