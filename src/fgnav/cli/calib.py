@@ -18,11 +18,10 @@ from fgnav.rig import LossKind
 
 if TYPE_CHECKING:
     from fgnav.calib.rig_update import RigUpdate
-    from fgnav.calib.statics import StaticDetectionConfig, StaticSegment
+    from fgnav.calib.statics import StaticSegment
     from fgnav.rig import Rig
 
 _LOSSES = tuple(k.value for k in LossKind)
-_SIX_FACES = ("+Z", "+Y", "-Y", "+X", "-X", "-Z")
 
 
 @click.group()
@@ -148,7 +147,9 @@ def imu(
             )
         # find short pieces too, so that a face held too briefly is reported rather than missed
         wdet = StaticDetectionConfig(min_duration_s=min(2.0, min_still_s))
-        segs = _wizard(log, wdet, min_still_s, max_accel_std_m_s2, yes)
+        from fgnav.cli.calib_wizard import six_face_wizard
+
+        segs = six_face_wizard(log, wdet, min_still_s, max_accel_std_m_s2, yes)
     else:
         fl = load_flight(log)
         imu_df = fl.imu
@@ -191,77 +192,6 @@ def imu(
     for w in cal.warnings:
         click.echo(f"warning: {w}")
     _write(rig_path, lambda r: apply_imu_intrinsics(r, cal, source=str(log)), yes)
-
-
-def _wizard(
-    log: Path, det: StaticDetectionConfig, min_still_s: float, max_accel_std: float, yes: bool
-) -> list[StaticSegment]:
-    """Interactive six-face guide; returns the accepted segments in time order."""
-    import math
-
-    from fgnav.calib.statics import assess_segment, detect_static_segments, find_face_segment
-    from fgnav.errors import CalibrationError, FgnavError
-    from fgnav.io.flight import load_flight
-
-    click.echo(
-        f"Six-face calibration: six statics of at least {min_still_s:.0f} s, one per face, "
-        f"turning the IMU between them. Recording: {log}"
-    )
-    chosen: list[StaticSegment] = []
-    after = -math.inf
-    for k, face in enumerate(_SIX_FACES, start=1):
-        while True:
-            click.echo(
-                f"\nStep {k}/6: put the IMU with {face} up and hold it still "
-                f"for {min_still_s:.0f} s."
-            )
-            if not yes:
-                click.prompt("press Enter when done", default="", show_default=False)
-            try:
-                d = load_flight(log).imu  # re-read: the file may still be growing
-            except FgnavError as err:
-                if yes:
-                    raise
-                # a log being written can end in a partial row; let the user try again
-                click.echo(f"cannot read {log} yet: {err}")
-                seg, problems = None, ["the log could not be read"]
-            else:
-                segs = detect_static_segments(
-                    d["t"].to_numpy(),
-                    d[["ax", "ay", "az"]].to_numpy(),
-                    d[["wx", "wy", "wz"]].to_numpy(),
-                    config=det,
-                )
-                seg = find_face_segment(segs, face, after_t_s=after)
-                problems = assess_segment(
-                    seg, face, min_duration_s=min_still_s, max_accel_std=max_accel_std
-                )
-            if seg is not None:
-                click.echo(
-                    f"{seg.describe()}, "
-                    f"{'ok' if not problems else 'NOT ok: ' + '; '.join(problems)}"
-                )
-            else:
-                click.echo(f"{face}: {problems[0]} after t = {max(after, 0.0):.1f} s")
-            if not problems:
-                break
-            if yes:
-                raise CalibrationError(f"face {face}: {'; '.join(problems)}")
-            act = click.prompt(
-                "redo this face, accept it anyway, or quit",
-                default="redo",
-                type=click.Choice(["redo", "accept", "quit"]),
-            )
-            if act == "quit":
-                raise click.Abort()
-            if act == "accept" and seg is not None:
-                break
-            if act == "accept":
-                click.echo("nothing to accept: redo the face")
-        assert seg is not None
-        chosen.append(seg)
-        after = seg.t_end_s
-    return chosen
 
 
 @calib.command()
@@ -350,6 +280,12 @@ def noise(
     type=click.Path(dir_okay=False, path_type=Path),
     help="Write the reference rows with residuals and outlier flags (CSV).",
 )
+@click.option(
+    "--trajectory",
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+    help="Reference trajectory: REFERENCE.csv is then a raw log (t, u_px, azimuth_raw_rad, "
+    "elevation_raw_rad) and the station pose comes from --rig.",
+)
 @click.option("-y", "--yes", is_flag=True, help="Write the rig without asking.")
 def laser(
     reference: Path,
@@ -359,6 +295,7 @@ def laser(
     loss: str,
     outlier_threshold: float,
     outliers_out: Path | None,
+    trajectory: Path | None,
     yes: bool,
 ) -> None:
     """Laser range (eq. 4-5) and angle calibration from REFERENCE.csv."""
@@ -369,15 +306,41 @@ def laser(
     from fgnav.calib.rig_update import apply_laser
     from fgnav.io.atomic import atomic_open
 
-    samples = read_laser_reference(reference)
+    if trajectory is None:
+        samples = read_laser_reference(reference)
+    else:
+        from fgnav.calib.laser_trajectory import laser_samples_from_trajectory, read_raw_laser_log
+        from fgnav.errors import CalibrationError, FgnavError
+        from fgnav.io.trajectory import read_trajectory
+        from fgnav.rig import load_rig
+
+        if rig_path is None or not rig_path.exists():
+            raise CalibrationError(
+                "--trajectory needs a --rig holding the laser station's surveyed pose"
+            )
+        try:
+            traj = read_trajectory(trajectory)
+        except FgnavError as err:
+            raise CalibrationError(str(err)) from err
+        samples = laser_samples_from_trajectory(
+            read_raw_laser_log(reference), traj, load_rig(rig_path).station(station)
+        )
     geo = read_laser_geometry(geometry) if geometry is not None else None
     cal = calibrate_laser(
         samples, geometry=geo, loss=LossKind(loss), outlier_threshold=outlier_threshold
     )
     click.echo(laser_table(cal))
     if outliers_out is not None:
-        df = pd.read_csv(reference, comment="#")
-        df = df.assign(
+        df = pd.DataFrame(
+            {
+                "u_px": samples.u_px,
+                "azimuth_raw_rad": samples.azimuth_raw,
+                "elevation_raw_rad": samples.elevation_raw,
+                "range_ref_m": samples.range_ref,
+                "azimuth_ref_rad": samples.azimuth_ref,
+                "elevation_ref_rad": samples.elevation_ref,
+            }
+        ).assign(
             res_range_m=cal.residuals[:, 0],
             res_azimuth_rad=cal.residuals[:, 1],
             res_elevation_rad=cal.residuals[:, 2],
