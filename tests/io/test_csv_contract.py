@@ -82,3 +82,18 @@ def test_trajectory_round_trip(tmp_path: Path, short_sim) -> None:  # type: igno
     assert back.meta["method"] == "truth"
     tum = np.loadtxt(tmp_path / "t.tum")
     assert tum.shape == (len(tr.t_s), 8)
+
+
+def test_atomic_output_has_normal_permissions(tmp_path: Path) -> None:
+    import os
+
+    from fgnav.io.atomic import atomic_write_text
+
+    p = tmp_path / "x.txt"
+    atomic_write_text(p, "a")
+    umask = os.umask(0)
+    os.umask(umask)
+    assert p.stat().st_mode & 0o777 == 0o666 & ~umask
+    os.chmod(p, 0o640)
+    atomic_write_text(p, "b")
+    assert p.stat().st_mode & 0o777 == 0o640 and p.read_text() == "b"
