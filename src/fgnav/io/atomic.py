@@ -20,12 +20,12 @@ def atomic_open(path: str | Path, mode: str = "w", **kwargs: object) -> Iterator
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     # mkstemp creates 0600; give the result the mode of the file it replaces, else the umask's
     if path.exists():
-        mode = path.stat().st_mode & 0o7777
+        file_mode = path.stat().st_mode & 0o7777
     else:
         umask = os.umask(0)
         os.umask(umask)
-        mode = 0o666 & ~umask
-    os.chmod(tmp, mode)
+        file_mode = 0o666 & ~umask
+    os.chmod(tmp, file_mode)
     try:
         with os.fdopen(fd, mode, **kwargs) as fh:  # type: ignore[call-overload]
             yield fh
