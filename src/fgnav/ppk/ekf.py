@@ -80,7 +80,7 @@ class EkfOptions:
 def _events(
     meas: Measurements, t_lo: float, t_hi: float
 ) -> tuple[FloatArray, list[list[tuple[int, int]]]]:
-    """Unique aiding epochs in ``(t_lo, t_hi]`` and, per epoch, its (source, row) pairs."""
+    """Collect the unique aiding epochs in ``(t_lo, t_hi]`` and each epoch's (source, row) pairs."""
     srcs, rows, ts = [], [], []
     if meas.gnss is not None:
         ts.append(meas.gnss.t_s)
@@ -146,7 +146,8 @@ def relevel(
     R = rpy2matrix(roll, pitch, yaw)
     d = np.degrees(matrix2rpy(R) - matrix2rpy(R_at))
     note = (
-        f"ekf levelling: rest confirmed by GNSS speed {imu.t_s[i0]:.1f}-{t_end:.1f} s; roll/pitch changed by "
+        f"ekf levelling: rest confirmed by GNSS speed {imu.t_s[i0]:.1f}-{t_end:.1f} s; "
+        "roll/pitch changed by "
         f"{d[0]:.3f}/{d[1]:.3f} deg from the coarse alignment"
     )
     logger.info(note)
@@ -304,7 +305,7 @@ def _run(
     ends: np.ndarray,
     zupt: np.ndarray,
 ) -> tuple[dict[str, Any], dict[str, Any]]:
-    """The filter loop: propagate to each node, apply its updates, record."""
+    """Run the filter loop: propagate to each node, apply its updates, record."""
     n = len(nodes)
     flt = GatedFilter(
         x0, P0, gate_probability=opts.gate_probability, reopen_gate_s=opts.reopen_gate_s
@@ -397,7 +398,8 @@ def _run(
 
 def _opts_text(opts: EkfOptions) -> str:
     return (
-        f"gate_probability={opts.gate_probability}, max_step_s={opts.max_step_s}, zupt={opts.zupt}, "
+        f"gate_probability={opts.gate_probability}, max_step_s={opts.max_step_s}, "
+        f"zupt={opts.zupt}, "
         f"zupt_sigma={opts.zupt_sigma}"
     )
 

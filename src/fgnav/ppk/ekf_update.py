@@ -31,7 +31,8 @@ logger = logging.getLogger(__name__)
 def gnss_epoch_sigma(gnss: GnssData) -> FloatArray:
     """(N, 3) 1-sigma of one GNSS position error, white plus correlated, for gating [m].
 
-    The update weight is ``gnss.sigma_p``, inflated by :func:`fgnav.ppk.measurements.correlated_inflation`
+    The update weight is ``gnss.sigma_p``, inflated by
+    :func:`fgnav.ppk.measurements.correlated_inflation`
     so that estimates averaging many epochs of a Gauss-Markov error stay honest. One epoch's
     innovation, however, spreads with the marginal ``sqrt(white^2 + correlated^2)``: the gate
     uses that.
@@ -172,7 +173,8 @@ class GatedFilter:
             return False
         gate.forced += 1
         logger.warning(
-            "ekf: %s rejected every measurement since t=%.2f s; accepting one at t=%.2f s (NIS %.1f)",
+            "ekf: %s rejected every measurement since t=%.2f s; accepting one at t=%.2f s "
+            "(NIS %.1f)",
             gate.name,
             gate.run_start_s,
             t_s,

@@ -1,12 +1,12 @@
 # SPDX-License-Identifier: BSD-3-Clause
 # Copyright the fgnav developers
-"""Strapdown mechanization in the local ENU frame and the error-state transition of the EKF.
+r"""Strapdown mechanization in the local ENU frame and the error-state transition of the EKF.
 
 Mechanization (the simulator's model, :func:`fgnav.sim.trajectory.imu_from_attitude_velocity`):
 
 .. math::
-    \\dot R = R\\,[\\omega_{ib}^b - b_g]_\\times - [\\omega_{ie}]_\\times R, \\qquad
-    \\dot v = R\\,(f^b - b_a) + g - 2\\,\\omega_{ie} \\times v, \\qquad \\dot p = v
+    \dot R = R\,[\omega_{ib}^b - b_g]_\times - [\omega_{ie}]_\times R, \qquad
+    \dot v = R\,(f^b - b_a) + g - 2\,\omega_{ie} \times v, \qquad \dot p = v
 
 with ``R = enu_R_body``, gravity ``g = [0, 0, -gravity]`` and the Earth rate ``omega_ie`` in ENU.
 Each IMU piece (a sample, or the part of it up to an aiding epoch) has constant rates, so the
@@ -67,7 +67,7 @@ def exp_so3(phi: Array3) -> FloatArray:
         safe = np.where(th < 1e-6, 1.0, th)
         a = np.where(th < 1e-6, 1.0 - th2 / 6.0, np.sin(safe) / safe)
         b = np.where(th < 1e-6, 0.5 - th2 / 24.0, (1.0 - np.cos(safe)) / (safe * safe))
-    out = (b[:, None, None] * phi[:, :, None]) * phi[:, None, :]
+    out: FloatArray = (b[:, None, None] * phi[:, :, None]) * phi[:, None, :]
     d = 1.0 - b * th2
     ax, ay, az = a * phi[:, 0], a * phi[:, 1], a * phi[:, 2]
     out[:, 0, 0] += d
@@ -83,7 +83,7 @@ def exp_so3(phi: Array3) -> FloatArray:
 
 
 def prefix_products(M: FloatArray) -> FloatArray:
-    """(N, 3, 3) running products ``M_0 M_1 ... M_j`` (Hillis-Steele scan: log2(N) batched steps)."""
+    """(N, 3, 3) running products ``M_0 M_1 ... M_j`` (Hillis-Steele scan, log2(N) steps)."""
     C = M.copy()
     shift = 1
     while shift < len(C):
@@ -120,7 +120,7 @@ class NavState:
     bias_gyro: Vec3
 
     def corrected(self, dx: FloatArray) -> NavState:
-        """The state with the error estimate ``dx`` (15,) injected (attitude: ``R Exp(dtheta)``)."""
+        """Return the state with the error estimate ``dx`` (15,) injected (``R Exp(dtheta)``)."""
         return NavState(
             enu_p=self.enu_p + dx[P_],
             enu_v=self.enu_v + dx[V_],
@@ -263,8 +263,10 @@ def carry_attitude(
     C = prefix_products(exp_so3(gyro_body[lo + 1 : hi + 1] * dt[:, None]))[-1]
     E = exp3(-float(dt.sum()) * omega_ie_enu)
     if i_to > i_from:  # R_to = Exp(-w_ie T) R_from C
-        return E @ enu_R_body @ C
-    return E.T @ enu_R_body @ C.T  # R_from = E R_to C  =>  R_to = E^T R_from C^T
+        R_to: Mat3 = E @ enu_R_body @ C
+    else:  # R_from = E R_to C  =>  R_to = E^T R_from C^T
+        R_to = E.T @ enu_R_body @ C.T
+    return R_to
 
 
 @dataclass(frozen=True)
@@ -291,7 +293,14 @@ class ImuNoise:
         accelerometer_random_walk: float,
         gyroscope_random_walk: float,
     ) -> ImuNoise:
-        """From the rig's densities [m/s^2/sqrt(Hz)], [rad/s/sqrt(Hz)], [m/s^3/sqrt(Hz)], [rad/s^2/sqrt(Hz)]."""
+        """Build from the rig's Kalibr-style densities.
+
+        Args:
+            accelerometer_noise_density: [m/s^2/sqrt(Hz)].
+            gyroscope_noise_density: [rad/s/sqrt(Hz)].
+            accelerometer_random_walk: [m/s^3/sqrt(Hz)].
+            gyroscope_random_walk: [rad/s^2/sqrt(Hz)].
+        """
         return cls(
             accelerometer_noise_density**2,
             gyroscope_noise_density**2,
