@@ -339,3 +339,25 @@ def test_noiseless_flight_stays_within_centimetres() -> None:
     assert np.abs(ep).mean() < 0.01
     assert np.abs(ev).max() < 0.03
     assert sum(v for k, v in sol.diagnostics.items() if k.endswith("_rejected")) == 0
+
+
+@pytest.mark.slow
+def test_paper_flight_batch_beats_ekf_in_every_column() -> None:
+    """Issue 2 target on the documented 600 s flight: the smoother wins every Table 4 column."""
+    from fgnav.ppk.batch import solve_batch
+    from fgnav.ppk.evaluate import sigma_consistency, table4
+
+    sim = simulate_paper_flight(PaperScenario())
+    ekf = solve_ekf(sim.flight, sim.rig).trajectory
+    tab = table4(
+        {"ekf": ekf, "batch": solve_batch(sim.flight, sim.rig).trajectory},
+        sim.truth,
+        with_paper=False,
+    )
+    assert (tab.loc["batch"].to_numpy() < tab.loc["ekf"].to_numpy()).all(), tab
+    cons = sigma_consistency(ekf, sim.truth)
+    assert all(0.90 <= v <= 0.99 for v in cons.values()), cons
+    # a competent filter: well inside one raw GNSS sigma (3, 3, 5 m) on average
+    assert (
+        tab.loc[("ekf", "mean"), ["E", "N", "U"]].to_numpy() < 0.1 * np.array([3.0, 3.0, 5.0])
+    ).all()

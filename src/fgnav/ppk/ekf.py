@@ -256,7 +256,7 @@ def solve_ekf(flight: Flight, rig: Rig, options: EkfOptions | None = None) -> So
     timings["total"] = time.perf_counter() - t_start
     logger.info(
         "ekf: %d epochs in %.2f s; %s",
-        len(nodes),
+        len(nodes) - 1,
         timings["filter"],
         ", ".join(f"{k}={v}" for k, v in diag.items() if k.endswith("_rejected") and v),
     )
