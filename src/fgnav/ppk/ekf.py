@@ -15,7 +15,6 @@ plus fill epochs in gaps longer than ``max_step_s``), 1-sigma from ``P``.
 from __future__ import annotations
 
 import logging
-import math
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -24,7 +23,7 @@ import numpy as np
 
 from fgnav._typing import FloatArray
 from fgnav.errors import SolverError
-from fgnav.frames import matrix2rpy, rpy2matrix
+from fgnav.frames import matrix2rpy
 from fgnav.io.flight import Flight
 from fgnav.io.trajectory import Trajectory
 from fgnav.ppk.batch import align_flight, still_nodes
@@ -77,9 +76,7 @@ class EkfOptions:
     initial_velocity_sigma: float = 2.0
 
 
-def _events(
-    meas: Measurements, t_lo: float, t_hi: float
-) -> tuple[FloatArray, list[list[tuple[int, int]]]]:
+def _events(meas: Measurements, t_lo: float, t_hi: float) -> tuple[FloatArray, list[list[tuple[int, int]]]]:
     """Collect the unique aiding epochs in ``(t_lo, t_hi]`` and each epoch's (source, row) pairs."""
     srcs, rows, ts = [], [], []
     if meas.gnss is not None:
@@ -104,56 +101,6 @@ def _events(
     return epochs, per
 
 
-def relevel(
-    imu: ImuSamples,
-    meas: Measurements,
-    rig: Rig,
-    env: NavEnvironment,
-    R_align: FloatArray,
-    t_align_s: float,
-    sigma_rpy: FloatArray,
-) -> tuple[FloatArray, float, FloatArray, tuple[str, ...]]:
-    """Roll and pitch again over the first span at rest confirmed by GNSS speed.
-
-    The coarse alignment levels over the first still segment of the IMU record; a vibration-free
-    IMU cannot tell rest from a steady straight acceleration, so that segment can run into the
-    take-off (on the paper flight: 41.6 s instead of 30 s, a 2.4 deg pitch error). The batch
-    smoother's rest rule (:func:`fgnav.ppk.batch.still_nodes`, which also asks the GNSS speed)
-    picks the samples; the heading of the alignment is kept. Without such samples the alignment
-    is returned unchanged.
-
-    Returns:
-        ``(enu_R_body, t_s, sigma_rpy [rad], notes)``.
-    """
-    rest = still_nodes(imu, imu.t_s, rig, meas)
-    if len(rest) < 2:
-        return R_align, t_align_s, sigma_rpy, ()
-    run_end = np.flatnonzero(np.diff(rest) > 1)
-    i0, i1 = int(rest[0]), int(rest[run_end[0]] if len(run_end) else rest[-1])
-    if i1 - i0 < 10:
-        return R_align, t_align_s, sigma_rpy, ()
-    f = imu.accel_body[i0 : i1 + 1].mean(axis=0)
-    roll = math.atan2(f[1], f[2])
-    pitch = math.atan2(-f[0], math.hypot(f[1], f[2]))
-    t_end = float(imu.t_s[i1])
-    R_at = carry_attitude(imu.t_s, imu.gyro_body, t_align_s, t_end, R_align, env.omega_ie_enu)
-    yaw = float(matrix2rpy(R_at)[2])
-    dur = max(t_end - float(imu.t_s[i0]), 1e-3)
-    sig_level = (
-        math.hypot(rig.imu.accelerometer_noise_density / math.sqrt(dur), rig.imu.accel_bias_sigma)
-        / env.gravity
-    )
-    R = rpy2matrix(roll, pitch, yaw)
-    d = np.degrees(matrix2rpy(R) - matrix2rpy(R_at))
-    note = (
-        f"ekf levelling: rest confirmed by GNSS speed {imu.t_s[i0]:.1f}-{t_end:.1f} s; "
-        "roll/pitch changed by "
-        f"{d[0]:.3f}/{d[1]:.3f} deg from the coarse alignment"
-    )
-    logger.info(note)
-    return R, t_end, np.array([sig_level, sig_level, sigma_rpy[2]]), (note,)
-
-
 def _initial(
     imu: ImuSamples, meas: Measurements, rig: Rig, env: NavEnvironment, opts: EkfOptions
 ) -> tuple[float, NavState, FloatArray, tuple[str, ...]]:
@@ -166,10 +113,7 @@ def _initial(
         raise SolverError("ekf: no GNSS fix inside the IMU record")
     t0 = float(g.t_s[j0])
     align = align_flight(imu, meas, rig, env, at_end=False)
-    R_al, t_al, sig_a, notes = relevel(
-        imu, meas, rig, env, align.enu_R_body, align.t_s, np.asarray(align.sigma_rpy, float)
-    )
-    R0 = carry_attitude(imu.t_s, imu.gyro_body, t_al, t0, R_al, env.omega_ie_enu)
+    R0 = carry_attitude(imu.t_s, imu.gyro_body, align.t_s, t0, align.enu_R_body, env.omega_ie_enu)
     lever = np.array(rig.gnss.lever_arm, float)
     p0 = g.enu_p[j0] - R0 @ lever
     sig_v = np.full(3, opts.initial_velocity_sigma)
@@ -178,7 +122,7 @@ def _initial(
         w_nb = imu.gyro_body[imu.interval_index(np.array([t0]))[0]] - R0.T @ env.omega_ie_enu
         v0 = g.enu_v[j0] - R0 @ np.cross(w_nb, lever)
         sig_v = g.sigma_v[j0]
-    sig_a = np.maximum(sig_a, opts.min_attitude_sigma)
+    sig_a = np.maximum(np.asarray(align.sigma_rpy, float), opts.min_attitude_sigma)
     P0 = np.diag(
         np.concatenate(
             [
@@ -192,7 +136,7 @@ def _initial(
         ** 2
     )
     x0 = NavState(enu_p=p0, enu_v=v0, enu_R_body=R0, bias_acc=np.zeros(3), bias_gyro=np.zeros(3))
-    return t0, x0, P0, align.notes + notes
+    return t0, x0, P0, align.notes
 
 
 def solve_ekf(flight: Flight, rig: Rig, options: EkfOptions | None = None) -> Solution:
@@ -213,9 +157,7 @@ def solve_ekf(flight: Flight, rig: Rig, options: EkfOptions | None = None) -> So
     opts = options or EkfOptions()
     timings: dict[str, float] = {}
     t_start = time.perf_counter()
-    imu = prepare_imu(
-        flight, rig, rotation_compensation=False
-    )  # the mechanization compensates per piece
+    imu = prepare_imu(flight, rig, rotation_compensation=False)  # the mechanization compensates per piece
     meas = collect(flight, rig)
     env = NavEnvironment.at(meas.origin, earth_rotation=rig.imu.earth_rotation)
     timings["load"] = time.perf_counter() - t_start
@@ -249,9 +191,7 @@ def solve_ekf(flight: Flight, rig: Rig, options: EkfOptions | None = None) -> So
     timings["setup"] = time.perf_counter() - t1
 
     t2 = time.perf_counter()
-    out, diag = _run(
-        imu, meas, rig, env, opts, x0, P0, nodes, node_events, idx, dt, starts, ends, zupt
-    )
+    out, diag = _run(imu, meas, rig, env, opts, x0, P0, nodes, node_events, idx, dt, starts, ends, zupt)
     timings["filter"] = time.perf_counter() - t2
     timings["total"] = time.perf_counter() - t_start
     logger.info(
@@ -307,9 +247,7 @@ def _run(
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """Run the filter loop: propagate to each node, apply its updates, record."""
     n = len(nodes)
-    flt = GatedFilter(
-        x0, P0, gate_probability=opts.gate_probability, reopen_gate_s=opts.reopen_gate_s
-    )
+    flt = GatedFilter(x0, P0, gate_probability=opts.gate_probability, reopen_gate_s=opts.reopen_gate_s)
     noise = ImuNoise.from_densities(
         rig.imu.accelerometer_noise_density,
         rig.imu.gyroscope_noise_density,
