@@ -104,9 +104,7 @@ def test_transition_predicts_perturbed_propagation(noisy: tuple[SimulatedFlight,
     kw = {"gravity": env.gravity, "omega_ie_enu": env.omega_ie_enu}
     x1, inc = propagate(x, pcs, 0, 50, **kw)
     y1, _ = propagate(x.corrected(dx), pcs, 0, 50, **kw)
-    Phi, _ = error_transition(
-        inc, x.enu_R_body, x1.enu_R_body, env.omega_ie_enu, ImuNoise(0, 0, 0, 0)
-    )
+    Phi, _ = error_transition(inc, x.enu_R_body, x1.enu_R_body, env.omega_ie_enu, ImuNoise(0, 0, 0, 0))
     dth = Rotation.from_matrix(x1.enu_R_body.T @ y1.enu_R_body).as_rotvec()
     num = np.concatenate(
         [
@@ -135,16 +133,10 @@ def test_mechanization_follows_noiseless_truth() -> None:
     )
     x = NavState(tr.enu_p[k0], tr.enu_v[k0], tr.enu_R_body[k0], np.zeros(3), np.zeros(3))
     for a in range(0, k1 - k0, 17):
-        x, _ = propagate(
-            x, pcs, a, min(a + 17, k1 - k0), gravity=env.gravity, omega_ie_enu=env.omega_ie_enu
-        )
-    assert (
-        np.abs(x.enu_p - tr.enu_p[k1]).max() < 0.01
-    )  # the preintegration tests' bound: < 1 cm / 10 s
+        x, _ = propagate(x, pcs, a, min(a + 17, k1 - k0), gravity=env.gravity, omega_ie_enu=env.omega_ie_enu)
+    assert np.abs(x.enu_p - tr.enu_p[k1]).max() < 0.01  # the preintegration tests' bound: < 1 cm / 10 s
     assert np.abs(x.enu_v - tr.enu_v[k1]).max() < 1e-3
-    assert (
-        np.linalg.norm(Rotation.from_matrix(tr.enu_R_body[k1].T @ x.enu_R_body).as_rotvec()) < 1e-8
-    )
+    assert np.linalg.norm(Rotation.from_matrix(tr.enu_R_body[k1].T @ x.enu_R_body).as_rotvec()) < 1e-8
 
 
 def test_carry_attitude_matches_alignment_propagation(
@@ -183,11 +175,7 @@ def test_solution_layout_and_bookkeeping(noisy: tuple[SimulatedFlight, Solution]
     for track in meas.tracks:
         n = int((track.t_s > t0).sum())
         for part in ("range", "angles"):
-            assert (
-                d[f"{track.model.station_id}_{part}_used"]
-                + d[f"{track.model.station_id}_{part}_rejected"]
-                == n
-            )
+            assert d[f"{track.model.station_id}_{part}_used"] + d[f"{track.model.station_id}_{part}_rejected"] == n
     assert d["zupt_used"] == d["zupt_epochs"] > 0
     assert set(sol.timings_s) >= {"load", "filter", "total"}
 
@@ -199,9 +187,7 @@ def test_errors_within_noise_bounds(noisy: tuple[SimulatedFlight, Solution]) -> 
     # better than one raw fix of the best station: laser range sigma, or its angle sigma times range
     meas = collect(sim.flight, sim.rig)
     laser = next(t for t in meas.tracks if t.model.station_id == "laser1")
-    fix_sigma = np.median(
-        np.maximum(laser.sigma[:, 0], laser.z[:, 0] * laser.sigma[:, 1:].max(axis=1))
-    )
+    fix_sigma = np.median(np.maximum(laser.sigma[:, 0], laser.z[:, 0] * laser.sigma[:, 1:].max(axis=1)))
     assert np.all(np.abs(ep).mean(axis=0) < GAUSS_MEAN_ABS * fix_sigma)
     # velocity better than one raw GNSS velocity
     assert meas.gnss is not None and meas.gnss.sigma_v is not None
@@ -230,10 +216,7 @@ def _true_track_outliers(sim: SimulatedFlight) -> dict[str, tuple[np.ndarray, np
         R = truth.enu_R_body[np.clip(np.searchsorted(truth.t_s, track.t_s), 0, len(truth.t_s) - 1)]
         res = (
             np.array(
-                [
-                    track.model.residual(track.model.predict(pi, Ri), z)
-                    for pi, Ri, z in zip(p, R, track.z, strict=True)
-                ]
+                [track.model.residual(track.model.predict(pi, Ri), z) for pi, Ri, z in zip(p, R, track.z, strict=True)]
             )
             / track.sigma
         )
@@ -244,9 +227,7 @@ def _true_track_outliers(sim: SimulatedFlight) -> dict[str, tuple[np.ndarray, np
     return out
 
 
-def test_gating_rejects_gross_errors(
-    gross: SimulatedFlight, noisy: tuple[SimulatedFlight, Solution]
-) -> None:
+def test_gating_rejects_gross_errors(gross: SimulatedFlight, noisy: tuple[SimulatedFlight, Solution]) -> None:
     sol = solve_ekf(gross.flight, gross.rig)
     d = sol.diagnostics
     rej = d["rejected_t_s"]
@@ -256,9 +237,7 @@ def test_gating_rejects_gross_errors(
     g = meas.gnss
     truth = gross.truth
     k = np.clip(np.searchsorted(truth.t_s, g.t_s), 0, len(truth.t_s) - 1)
-    ant = truth.enu_p[k] + np.einsum(
-        "nij,j->ni", truth.enu_R_body[k], np.array(gross.rig.gnss.lever_arm)
-    )
+    ant = truth.enu_p[k] + np.einsum("nij,j->ni", truth.enu_R_body[k], np.array(gross.rig.gnss.lever_arm))
     nis_true = (((g.enu_p - ant) / gnss_epoch_sigma(g)) ** 2).sum(axis=1)
     gate3 = float(chi2.ppf(EkfOptions().gate_probability, 3))
     injected = np.array(gross.info["gnss_gross_t"])
@@ -284,6 +263,31 @@ def test_gating_rejects_gross_errors(
     assert ungated.diagnostics["laser1_range_rejected"] == 0
     ep_u, _ = _errors(ungated, gross)
     assert np.abs(ep_u).mean() > 1.5 * np.abs(ep).mean()
+
+
+def test_outage_of_all_aiding_is_bridged_honestly() -> None:
+    t_out, length = 90.0, 20.0
+    sc = PaperScenario(
+        seed=4, duration_s=DURATION_S, gnss_outages=((t_out, length),), track_occlusions=((t_out, length),)
+    )
+    sim = simulate_paper_flight(sc)
+    sol = solve_ekf(sim.flight, sim.rig)
+    tr = sol.trajectory
+    ep, _ = _errors(sol, sim)
+    gap = (tr.t_s > t_out) & (tr.t_s < t_out + length)
+    assert gap.sum() >= length / EkfOptions().max_step_s - 1  # fill epochs through the gap
+    assert np.all(tr.extra["n_updates"][gap] == 0)
+    # the sigma grows with the IMU-only drift and still covers the error
+    i_end = np.flatnonzero(gap)[-1]
+    assert np.all(tr.sigma_p[i_end] > 5 * tr.sigma_p[np.flatnonzero(gap)[0] - 1])
+    assert np.all(np.abs(ep[gap]) < 3 * tr.sigma_p[gap])
+    # the first measurements after the gap are accepted (the gate sees the grown P) and the
+    # error is back to the aided level within a few seconds
+    d = sol.diagnostics
+    assert not any(k.endswith("_forced") for k in d)
+    after = (tr.t_s > t_out + length + 3.0) & (tr.t_s < t_out + length + 20.0)
+    before = (tr.t_s > t_out - 20.0) & (tr.t_s < t_out)
+    assert np.all(np.abs(ep[after]).mean(axis=0) < 2.0 * np.abs(ep[before]).mean(axis=0) + 0.05)
 
 
 def _noiseless_scenario() -> PaperScenario:
@@ -358,6 +362,4 @@ def test_paper_flight_batch_beats_ekf_in_every_column() -> None:
     cons = sigma_consistency(ekf, sim.truth)
     assert all(0.90 <= v <= 0.99 for v in cons.values()), cons
     # a competent filter: well inside one raw GNSS sigma (3, 3, 5 m) on average
-    assert (
-        tab.loc[("ekf", "mean"), ["E", "N", "U"]].to_numpy() < 0.1 * np.array([3.0, 3.0, 5.0])
-    ).all()
+    assert (tab.loc[("ekf", "mean"), ["E", "N", "U"]].to_numpy() < 0.1 * np.array([3.0, 3.0, 5.0])).all()
