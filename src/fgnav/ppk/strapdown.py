@@ -211,9 +211,7 @@ def propagate(
     f_dt = np.einsum("nij,nj->ni", R0, f) * dt_s[:, None]
     g_dt = np.outer(dt_s, [0.0, 0.0, -gravity])
     dv0 = f_dt + g_dt
-    v0 = (
-        state.enu_v + np.cumsum(dv0, axis=0) - dv0
-    )  # velocity at the start of each piece (no Coriolis)
+    v0 = state.enu_v + np.cumsum(dv0, axis=0) - dv0  # velocity at the start of each piece (no Coriolis)
     dv = dv0 - 2.0 * ((v0 + 0.5 * dv0) @ skew(omega_ie_enu).T) * dt_s[:, None]
     v_end = state.enu_v + dv.sum(axis=0)
     v_start = state.enu_v + np.cumsum(dv, axis=0) - dv
@@ -225,9 +223,7 @@ def propagate(
         bias_acc=state.bias_acc,
         bias_gyro=state.bias_gyro,
     )
-    inc = Increment(
-        dt_s=float(tau[-1]), sum_R_dt=np.einsum("nij,n->ij", R0, dt_s), sum_f_dt=f_dt.sum(axis=0)
-    )
+    inc = Increment(dt_s=float(tau[-1]), sum_R_dt=np.einsum("nij,n->ij", R0, dt_s), sum_f_dt=f_dt.sum(axis=0))
     return new, inc
 
 
@@ -341,43 +337,80 @@ def error_transition(
         ``(Phi, Q_d)``, each (15, 15), error-state order p, v, dtheta, b_a, b_g.
     """
     d = inc.dt_s
-    d2, d3, d4, d5 = d * d, d**3, d**4, d**5
     A = -skew(inc.sum_f_dt / d)
     B = -inc.sum_R_dt / d
-    AB = A @ B
-    Om = skew(omega_ie_enu)
-    Phi = np.eye(N_STATES)
-    Phi[P_, V_] = d * _I3
-    Phi[P_, TH_] = A * (d2 / 2)
-    Phi[P_, BA_] = B * (d2 / 2)
-    Phi[P_, BG_] = AB * (d3 / 6)
-    Phi[V_, V_] -= 2.0 * d * Om
-    Phi[V_, TH_] = A * d
-    Phi[V_, BA_] = B * d
-    Phi[V_, BG_] = AB * (d2 / 2)
-    Phi[TH_, TH_] -= d * Om
-    Phi[TH_, BG_] = B * d
-    qa, qg, qba, qbg = noise.accel, noise.gyro, noise.accel_bias, noise.gyro_bias
-    AAt = A @ A.T
-    Q = np.zeros((N_STATES, N_STATES))
-    Q[P_, P_] = (qa * d3 / 3 + qba * d5 / 20) * _I3 + (qg * d5 / 20 + qbg * d**7 / 252) * AAt
-    Q[P_, V_] = (qa * d2 / 2 + qba * d4 / 8) * _I3 + (qg * d4 / 8 + qbg * d**6 / 72) * AAt
-    Q[P_, TH_] = (qg * d3 / 6 + qbg * d5 / 30) * A
-    Q[P_, BA_] = (qba * d3 / 6) * B
-    Q[P_, BG_] = (qbg * d4 / 24) * AB
-    Q[V_, V_] = (qa * d + qba * d3 / 3) * _I3 + (qg * d3 / 3 + qbg * d5 / 20) * AAt
-    Q[V_, TH_] = (qg * d2 / 2 + qbg * d4 / 8) * A
-    Q[V_, BA_] = (qba * d2 / 2) * B
-    Q[V_, BG_] = (qbg * d3 / 6) * AB
-    Q[TH_, TH_] = (qg * d + qbg * d3 / 3) * _I3
-    Q[TH_, BG_] = (qbg * d2 / 2) * B
-    Q[BA_, BA_] = qba * d * _I3
-    Q[BG_, BG_] = qbg * d * _I3
-    iu = np.triu_indices(N_STATES, 1)
-    Q[iu[1], iu[0]] = Q[iu]
+    M = np.stack([_I3, A @ A.T, A, B, A @ B, skew(omega_ie_enu)])  # the basis of every block
+    q = np.array([noise.accel, noise.gyro, noise.accel_bias, noise.gyro_bias])
+    d_pow = d ** np.arange(8.0)
+    Cq = (q @ (_Q_COEF * d_pow[_Q_POW]).reshape(4, -1)).reshape(5, 5, 6)
+    Q = np.einsum("ijk,kab->iajb", Cq, M).reshape(N_STATES, N_STATES)
+    Q = Q + Q.T  # the table holds the upper block triangle, diagonal blocks halved
+    Phi = np.eye(N_STATES) + np.einsum("ijk,kab->iajb", _PHI_COEF * d_pow[_PHI_POW], M).reshape(N_STATES, N_STATES)
     # nav-frame attitude error -> body frame at the ends: x_nav = T x_body, T = diag(I, I, R, I, I)
     Phi[:, TH_] = Phi[:, TH_] @ R_start
     Phi[TH_, :] = R_end.T @ Phi[TH_, :]
     Q[:, TH_] = Q[:, TH_] @ R_end
     Q[TH_, :] = R_end.T @ Q[TH_, :]
     return Phi, Q
+
+
+def _tables() -> tuple[FloatArray, np.ndarray, FloatArray, np.ndarray]:
+    """Coefficient and power tables of the closed-form ``Phi`` and ``Q_d`` blocks.
+
+    Block ``(i, j)`` (p, v, dtheta, b_a, b_g) is ``sum_k coef dt^pow M_k`` over the basis
+    ``M = [I, A A^T, A, B, A B, [w_ie]x]``, and for ``Q_d`` also summed over the noise sources
+    ``q = [q_a, q_g, q_ba, q_bg]``. ``Q_d`` lists the upper block triangle, diagonal blocks at
+    half weight (``Q = T + T^T``).
+    """
+    I, AAt, A, B, AB, Om = range(6)  # noqa: E741, N806
+    qa, qg, qba, qbg = range(4)
+    p, v, th, ba, bg = range(5)
+    q_terms = [  # (block i, block j, basis, source, coef, power of dt)
+        (p, p, I, qa, 1 / 6, 3),
+        (p, p, I, qba, 1 / 40, 5),
+        (p, p, AAt, qg, 1 / 40, 5),
+        (p, p, AAt, qbg, 1 / 504, 7),
+        (p, v, I, qa, 1 / 2, 2),
+        (p, v, I, qba, 1 / 8, 4),
+        (p, v, AAt, qg, 1 / 8, 4),
+        (p, v, AAt, qbg, 1 / 72, 6),
+        (p, th, A, qg, 1 / 6, 3),
+        (p, th, A, qbg, 1 / 30, 5),
+        (p, ba, B, qba, 1 / 6, 3),
+        (p, bg, AB, qbg, 1 / 24, 4),
+        (v, v, I, qa, 1 / 2, 1),
+        (v, v, I, qba, 1 / 6, 3),
+        (v, v, AAt, qg, 1 / 6, 3),
+        (v, v, AAt, qbg, 1 / 40, 5),
+        (v, th, A, qg, 1 / 2, 2),
+        (v, th, A, qbg, 1 / 8, 4),
+        (v, ba, B, qba, 1 / 2, 2),
+        (v, bg, AB, qbg, 1 / 6, 3),
+        (th, th, I, qg, 1 / 2, 1),
+        (th, th, I, qbg, 1 / 6, 3),
+        (th, bg, B, qbg, 1 / 2, 2),
+        (ba, ba, I, qba, 1 / 2, 1),
+        (bg, bg, I, qbg, 1 / 2, 1),
+    ]
+    phi_terms = [  # (block i, block j, basis, coef, power of dt); plus the identity
+        (p, v, I, 1.0, 1),
+        (p, th, A, 1 / 2, 2),
+        (p, ba, B, 1 / 2, 2),
+        (p, bg, AB, 1 / 6, 3),
+        (v, v, Om, -2.0, 1),
+        (v, th, A, 1.0, 1),
+        (v, ba, B, 1.0, 1),
+        (v, bg, AB, 1 / 2, 2),
+        (th, th, Om, -1.0, 1),
+        (th, bg, B, 1.0, 1),
+    ]
+    qc, qp = np.zeros((4, 5, 5, 6)), np.zeros((4, 5, 5, 6), int)
+    for i, j, k, src, c, e in q_terms:
+        qc[src, i, j, k], qp[src, i, j, k] = c, e
+    pc, pp = np.zeros((5, 5, 6)), np.zeros((5, 5, 6), int)
+    for i, j, k, c, e in phi_terms:
+        pc[i, j, k], pp[i, j, k] = c, e
+    return qc, qp, pc, pp
+
+
+_Q_COEF, _Q_POW, _PHI_COEF, _PHI_POW = _tables()
