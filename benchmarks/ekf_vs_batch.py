@@ -39,11 +39,7 @@ def main() -> None:
             results["batch"] = solve_batch(sim.flight, sim.rig).trajectory
             times["batch"] = time.perf_counter() - t
         print(f"\n## seed {seed}, {args.duration:.0f} s")
-        print(
-            format_table(
-                table4(results, sim.truth, with_paper=seed == args.seeds[0]), fmt="markdown"
-            )
-        )
+        print(format_table(table4(results, sim.truth, with_paper=seed == args.seeds[0]), fmt="markdown"))
         for name, traj in results.items():
             cons = sigma_consistency(traj, sim.truth)
             print(
@@ -51,10 +47,7 @@ def main() -> None:
                 + ", ".join(f"{k} {v:.3f}" for k, v in cons.items())
             )
         d = ekf.diagnostics
-        print(
-            "EKF rejections: "
-            + ", ".join(f"{k}={v}" for k, v in d.items() if k.endswith("_rejected"))
-        )
+        print("EKF rejections: " + ", ".join(f"{k}={v}" for k, v in d.items() if k.endswith("_rejected")))
         print("EKF stage timings: " + ", ".join(f"{k} {v:.2f} s" for k, v in ekf.timings_s.items()))
 
 

@@ -83,9 +83,7 @@ class Block:
 class GatedFilter:
     """The filter's mutable core: nominal state, error covariance and gated updates."""
 
-    def __init__(
-        self, x: NavState, P: FloatArray, *, gate_probability: float | None, reopen_gate_s: float
-    ) -> None:
+    def __init__(self, x: NavState, P: FloatArray, *, gate_probability: float | None, reopen_gate_s: float) -> None:
         """Start from state ``x`` with error covariance ``P`` (15, 15).
 
         Args:
@@ -98,10 +96,7 @@ class GatedFilter:
         self.P = P
         self.reopen_gate_s = reopen_gate_s
         self._eye = np.eye(N_STATES)
-        self._thr = {
-            m: (float(chi2.ppf(gate_probability, m)) if gate_probability else math.inf)
-            for m in (1, 2, 3)
-        }
+        self._thr = {m: (float(chi2.ppf(gate_probability, m)) if gate_probability else math.inf) for m in (1, 2, 3)}
 
     def update(
         self,
@@ -134,9 +129,7 @@ class GatedFilter:
         for b in blocks:
             idx = list(range(b.rows.start or 0, b.rows.stop))
             if b.gated:
-                S_b = HPH[b.rows, b.rows] + (
-                    R_meas[b.rows, b.rows] if b.R_gate is None else b.R_gate
-                )
+                S_b = HPH[b.rows, b.rows] + (R_meas[b.rows, b.rows] if b.R_gate is None else b.R_gate)
                 r_b = r[b.rows]
                 nis = float(r_b @ np.linalg.solve(S_b, r_b))
                 if nis > self._thr[len(idx)] and not self._reopen(b.gate, t_s, nis):
@@ -173,8 +166,7 @@ class GatedFilter:
             return False
         gate.forced += 1
         logger.warning(
-            "ekf: %s rejected every measurement since t=%.2f s; accepting one at t=%.2f s "
-            "(NIS %.1f)",
+            "ekf: %s rejected every measurement since t=%.2f s; accepting one at t=%.2f s (NIS %.1f)",
             gate.name,
             gate.run_start_s,
             t_s,
