@@ -63,3 +63,20 @@ def test_outage_errors_are_metres_not_tens(drive) -> None:  # type: ignore[no-un
         # time offset gives tens of metres
         assert eh.mean() < 2.0 and eh.max() < 4.0, (a, eh.mean(), eh.max())
         assert np.abs(err[m, 2]).max() < 2.0
+
+
+def test_solve_command_takes_the_log_folder(shared_data: Path, tmp_path: Path) -> None:
+    """``fgnav solve`` on the RTKLIB folder itself (IMU .csv + .tag + .pos), no import step."""
+    from click.testing import CliRunner
+
+    from fgnav.cli.main import cli
+    from fgnav.io.trajectory import read_trajectory
+    from fgnav.rig import save_rig
+
+    rig_path = save_rig(drive_rig(), tmp_path / "rig.yaml")
+    out = tmp_path / "traj.csv"
+    r = CliRunner().invoke(cli, ["solve", str(shared_data / "rtklibexplorer_GNSS_IMU" / "drive_0708"), "--rig",
+                                 str(rig_path), "--method", "ekf", "-o", str(out)])
+    assert r.exit_code == 0, r.output
+    tr = read_trajectory(out)
+    assert tr.t_s[-1] - tr.t_s[0] > 540 and np.median(tr.sigma_p[:, :2]) < 0.05  # RTK-aided: cm level
