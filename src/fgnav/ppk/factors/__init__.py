@@ -1,3 +1,3 @@
 # SPDX-License-Identifier: BSD-3-Clause
 # Copyright the fgnav developers
-"""gtsam factor builders for the measurement models."""
+"""Factor builders for the measurement models: vectorized aiding blocks and noise models."""
