@@ -38,7 +38,7 @@ from fgnav.ppk.imu import ImuSamples, NavEnvironment, preintegrate, preintegrati
 from fgnav.ppk.initial import initial_states
 from fgnav.ppk.keys import B, G, L, V, X
 from fgnav.ppk.lm import LmParams, LmResult, linearize, optimize
-from fgnav.ppk.measurements import Measurements, collect
+from fgnav.ppk.measurements import Measurements, TrackData, collect
 from fgnav.ppk.solution import Method, Solution
 from fgnav.rig import Rig
 
@@ -90,11 +90,17 @@ def node_times(meas: Measurements, imu: ImuSamples, opts: BatchOptions) -> Float
     """
     t_lo, t_hi = float(imu.t_s[0]), float(imu.t_s[-1])
     snap = max(opts.snap_threshold_s, opts.merge_tol_s)
-    inside = lambda t: t[(t >= t_lo) & (t <= t_hi)]  # noqa: E731
+
+    def inside(t: FloatArray) -> FloatArray:
+        return t[(t >= t_lo) & (t <= t_hi)]
+
     nodes = np.unique(inside(meas.gnss.t_s)) if meas.gnss is not None else np.zeros(0)
     nodes = nodes[np.concatenate([[True], np.diff(nodes) > opts.merge_tol_s])] if len(nodes) else nodes
-    tracks = sorted(meas.tracks, key=lambda tr: -len(tr.t_s) / max(float(np.ptp(tr.t_s)) if len(tr.t_s) > 1
-                                                                   else 1.0, 1e-9))
+
+    def rate(tr: TrackData) -> float:
+        return len(tr.t_s) / max(float(np.ptp(tr.t_s)) if len(tr.t_s) > 1 else 1.0, 1e-9)
+
+    tracks = sorted(meas.tracks, key=rate, reverse=True)
     for cand in [tr.t_s for tr in tracks] + [np.array([t_lo, t_hi])]:
         cand = np.unique(inside(cand))
         if not len(nodes):
@@ -219,7 +225,10 @@ def build_aiding(base: gtsam.NonlinearFactorGraph, meas: Measurements, rig: Rig,
                 l=l, ps=np.tile(tr.model.enu_p_station, (m, 1)),
                 RsT=np.tile(tr.model.enu_R_station.T, (m, 1, 1)), sid=np.full(m, tr.model.station_id),
                 src=np.flatnonzero(ok)))
-        cat = lambda k: np.concatenate([p[k] for p in parts])  # noqa: E731
+
+        def cat(k: str) -> np.ndarray:
+            return np.concatenate([p[k] for p in parts])
+
         stations = StationRows(
             x_keys=cat("x_keys"), v_keys=cat("v_keys"), delta_s=cat("delta"), l_eff=cat("l_eff"), c_enu=cat("c"),
             z=cat("z"), sigma=cat("sigma"), body_p_target=cat("l"),

@@ -16,6 +16,7 @@ def noise_model(sigmas: FloatArray, robust: RobustLoss | None = None) -> gtsam.n
     base = gtsam.noiseModel.Diagonal.Sigmas(np.asarray(sigmas, float))
     if robust is None or robust.kind is LossKind.NONE:
         return base
+    m: gtsam.noiseModel.mEstimator.Base
     if robust.kind is LossKind.HUBER:
         m = gtsam.noiseModel.mEstimator.Huber.Create(robust.threshold)
     else:
