@@ -137,8 +137,9 @@ def pass_trajectory(r: PassResult, *, method: str, options: str = "") -> Traject
     for i, c in enumerate("enu"):
         extra[f"filt_{c}"] = r.filtered_enu_p[:, i]
         extra[f"filt_v{c}"] = r.filtered_enu_v[:, i]
-        extra[f"filt_std_{c}"] = _sig(fCp)[:, i]
-        extra[f"filt_std_v{c}"] = _sig(r.filtered_cov_v)[:, i]
+        if np.isfinite(fCp).any():
+            extra[f"filt_std_{c}"] = _sig(fCp)[:, i]
+            extra[f"filt_std_v{c}"] = _sig(r.filtered_cov_v)[:, i]
     for i, c in enumerate(("roll", "pitch", "yaw")):
         extra[f"filt_{c}"] = np.degrees(f_rpy[:, i])
     extra["aiding_used"] = r.aiding_used.astype(float)

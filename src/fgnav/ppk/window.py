@@ -78,6 +78,8 @@ class WindowOptions:
             (``marginals`` is ignored: the window always computes its covariances).
         fusion: forward/backward fusion options (``combined``).
         parallel: run the two directions of ``combined`` in two processes.
+        filtered_covariance: also compute the covariance of the filtered estimates (costs
+            about 20 % more time; the fusion does not need them).
         end_align_span_s: IMU span levelled for the backward pass's alignment [s].
         moving_level_sigma: lower bound of the end roll/pitch prior 1-sigma when the flight
             does not end at rest (levelling in flight assumes no acceleration) [rad].
@@ -88,6 +90,7 @@ class WindowOptions:
     solver: BatchOptions = field(default_factory=_default_solver)
     fusion: FusionOptions = field(default_factory=FusionOptions)
     parallel: bool = True
+    filtered_covariance: bool = False
     end_align_span_s: float = 10.0
     moving_level_sigma: float = 0.02
 
@@ -377,7 +380,7 @@ def run_pass(flight: Flight, rig: Rig, options: WindowOptions | None = None, *, 
         leaving = order[a:a + n_out]
         marg = gtsam.Marginals(linearize(graph, blocks, values), values)
         res.record(values, marg, leaving, pb.qc_counts(leaving), lagged=True)
-        res.record(values, marg, new, None, lagged=False)
+        res.record(values, marg if opts.filtered_covariance else None, new, None, lagged=False)
         t2 = time.perf_counter()
         t_cov += t2 - t1
         if n_out and b < K:
@@ -423,7 +426,7 @@ class _Recorder:
         self.used = np.zeros(K, int)
         self.rejected = np.zeros(K, int)
 
-    def record(self, values: gtsam.Values, marg: gtsam.Marginals, nodes: np.ndarray,
+    def record(self, values: gtsam.Values, marg: gtsam.Marginals | None, nodes: np.ndarray,
                qc: tuple[np.ndarray, np.ndarray] | None, *, lagged: bool) -> None:
         P, V_, R, cp, cv = (self.P, self.V, self.R, self.cov_pose, self.cov_v) if lagged else \
             (self.fP, self.fV, self.fR, self.f_cov_pose, self.f_cov_v)
@@ -433,8 +436,9 @@ class _Recorder:
             P[i] = pose.translation()
             R[i] = pose.rotation().matrix()
             V_[i] = values.atVector(V(i))
-            cp[i] = marg.marginalCovariance(X(i))
-            cv[i] = marg.marginalCovariance(V(i))
+            if marg is not None:
+                cp[i] = marg.marginalCovariance(X(i))
+                cv[i] = marg.marginalCovariance(V(i))
             if lagged:
                 self.bias[i] = values.atConstantBias(B(i)).vector()
         if qc is not None:
