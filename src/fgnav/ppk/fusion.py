@@ -90,6 +90,8 @@ class PassResult:
         aiding_used: (K,) aiding factors used at each keyframe.
         aiding_rejected: (K,) removed (stations) or down-weighted (GNSS) by the second stage.
         backward: direction of the pass.
+        seen_t_s: (K,) time of the newest (forward) or oldest (backward) keyframe in the window
+            when each fixed-lag estimate was taken [s].
         origin: ENU origin.
         gnss_t_s: (M,) GNSS epochs of the flight [s].
         timings: wall time per stage [s].
@@ -112,6 +114,7 @@ class PassResult:
     aiding_used: np.ndarray
     aiding_rejected: np.ndarray
     backward: bool
+    seen_t_s: FloatArray
     origin: tuple[float, float, float]
     gnss_t_s: FloatArray
     timings: Mapping[str, float] = field(default_factory=dict)
@@ -149,32 +152,41 @@ def pass_trajectory(r: PassResult, *, method: str, options: str = "") -> Traject
                       meta={"method": method, "options": options, "notes": "; ".join(r.notes)})
 
 
-def outage_clocks(t_s: FloatArray, gnss_t_s: FloatArray, max_gap_s: float) -> tuple[FloatArray, FloatArray]:
+def outage_clocks(t_s: FloatArray, gnss_t_s: FloatArray, max_gap_s: float, *,
+                  seen_forward_s: FloatArray | None = None, seen_backward_s: FloatArray | None = None
+                  ) -> tuple[FloatArray, FloatArray]:
     """Time each direction has been without GNSS at each epoch.
 
     Args:
         t_s: (K,) epochs [s].
         gnss_t_s: (M,) sorted GNSS epochs [s].
         max_gap_s: gaps up to this long count as healthy (both clocks 0) [s].
+        seen_forward_s: (K,) latest data time the forward estimate of each epoch had seen (a
+            fixed-lag estimate sees its window); None: the epoch itself (a filter).
+        seen_backward_s: (K,) earliest data time of the backward estimate; None: the epoch.
 
     Returns:
-        ``(tau_forward, tau_backward)`` (K,) [s]: time since the gap began and until it ends;
-        ``inf`` before the first (forward) or after the last (backward) GNSS epoch, and both
-        ``inf`` when there is no GNSS at all.
+        ``(tau_forward, tau_backward)`` (K,) [s]. Inside a gap ``(a, b)`` the forward clock is
+        ``t - a`` and the backward one ``b - t``; an estimate that has already seen the other end
+        of the gap (``seen_forward >= b``, ``seen_backward <= a``) is an interpolation between
+        both ends and gets ``min(t - a, b - t)``. ``inf`` before the first (forward) or after the
+        last (backward) GNSS epoch unless bridged; both ``inf`` without GNSS.
     """
     t = np.asarray(t_s, float)
     g = np.asarray(gnss_t_s, float)
     if not len(g):
         return np.full(len(t), np.inf), np.full(len(t), np.inf)
+    seen_f = t if seen_forward_s is None else np.asarray(seen_forward_s, float)
+    seen_b = t if seen_backward_s is None else np.asarray(seen_backward_s, float)
     j = np.searchsorted(g, t, side="right")
-    prev = np.where(j > 0, g[np.maximum(j - 1, 0)], -np.inf)
-    nxt = np.where(j < len(g), g[np.minimum(j, len(g) - 1)], np.inf)
-    on_epoch = np.isclose(prev, t, atol=1e-6)
-    gap = nxt - prev
-    tau_f = np.where(gap > max_gap_s, t - prev, 0.0)
-    tau_b = np.where(gap > max_gap_s, nxt - t, 0.0)
-    tau_f[on_epoch], tau_b[on_epoch] = 0.0, 0.0
-    return tau_f, tau_b
+    a = np.where(j > 0, g[np.maximum(j - 1, 0)], -np.inf)
+    b = np.where(j < len(g), g[np.minimum(j, len(g) - 1)], np.inf)
+    in_gap = (b - a > max_gap_s) & ~np.isclose(a, t, atol=1e-6)
+    with np.errstate(invalid="ignore"):
+        bridged = np.minimum(t - a, b - t)
+        tau_f = np.where(seen_f >= b, bridged, t - a)
+        tau_b = np.where(seen_b <= a, bridged, b - t)
+    return np.where(in_gap, tau_f, 0.0), np.where(in_gap, tau_b, 0.0)
 
 
 def quality(tau_s: FloatArray, opts: FusionOptions) -> FloatArray:
@@ -185,15 +197,24 @@ def quality(tau_s: FloatArray, opts: FusionOptions) -> FloatArray:
     return np.where(np.isfinite(tau), q, 0.0)
 
 
-def outage_weights(t_s: FloatArray, gnss_t_s: FloatArray, opts: FusionOptions
+def outage_weights(t_s: FloatArray, gnss_t_s: FloatArray, opts: FusionOptions, *,
+                   seen_forward_s: FloatArray | None = None, seen_backward_s: FloatArray | None = None
                    ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Forward weight, and the two direction qualities, at each epoch.
+
+    Args:
+        t_s: (K,) epochs [s].
+        gnss_t_s: (M,) GNSS epochs [s].
+        opts: fusion options (decay law).
+        seen_forward_s: see :func:`outage_clocks`.
+        seen_backward_s: see :func:`outage_clocks`.
 
     Returns:
         ``(w_forward, q_forward, q_backward)``, each (K,); ``w_backward = 1 - w_forward``
         (equal weights where both qualities vanish).
     """
-    tau_f, tau_b = outage_clocks(t_s, gnss_t_s, opts.max_gap_s)
+    tau_f, tau_b = outage_clocks(t_s, gnss_t_s, opts.max_gap_s, seen_forward_s=seen_forward_s,
+                                 seen_backward_s=seen_backward_s)
     q_f, q_b = quality(tau_f, opts), quality(tau_b, opts)
     tot = q_f + q_b
     w = np.where(tot > 0, q_f / np.where(tot > 0, tot, 1.0), 0.5)
@@ -261,7 +282,8 @@ def fuse_passes(fw: PassResult, bw: PassResult, opts: FusionOptions | None = Non
     if len(fw.t_s) != len(bw.t_s) or not np.allclose(fw.t_s, bw.t_s):
         raise ValueError("fuse_passes: the forward and backward passes have different keyframes")
     t = fw.t_s
-    w_out, q_f, q_b = outage_weights(t, fw.gnss_t_s, o)
+    seen = {"seen_forward_s": fw.seen_t_s, "seen_backward_s": bw.seen_t_s}
+    w_out, q_f, q_b = outage_weights(t, fw.gnss_t_s, o, **seen)
     rho = np.clip(o.correlation_scale * q_f * q_b, 0.0, 1.0)
     w = w_out if o.weighting is Weighting.OUTAGE else None
     Cp_f, Cp_b = position_covariance(fw.enu_R_body, fw.cov_pose), position_covariance(bw.enu_R_body, bw.cov_pose)
@@ -272,7 +294,7 @@ def fuse_passes(fw: PassResult, bw: PassResult, opts: FusionOptions | None = Non
     delta = Rotation.from_matrix(np.swapaxes(Rf, 1, 2) @ Rb).as_rotvec()
     xi, Ca = fuse_gaussian(np.zeros_like(delta), fw.cov_pose[:, :3, :3], delta, bw.cov_pose[:, :3, :3], w, rho)
     R = Rf @ Rotation.from_rotvec(xi).as_matrix()
-    tau_f, tau_b = outage_clocks(t, fw.gnss_t_s, o.max_gap_s)
+    tau_f, tau_b = outage_clocks(t, fw.gnss_t_s, o.max_gap_s, **seen)
     extra: dict[str, FloatArray] = {}
     for i, c in enumerate("enu"):
         extra[f"sep_{c}"] = fw.enu_p[:, i] - bw.enu_p[:, i]
@@ -280,7 +302,8 @@ def fuse_passes(fw: PassResult, bw: PassResult, opts: FusionOptions | None = Non
         extra[f"sep_v{c}"] = fw.enu_v[:, i] - bw.enu_v[:, i]
     for i, c in enumerate("xyz"):
         extra[f"sep_att_{c}"] = delta[:, i]
-    extra["gnss_available"] = ((tau_f == 0) & (tau_b == 0)).astype(float)
+    gap = outage_clocks(t, fw.gnss_t_s, o.max_gap_s)
+    extra["gnss_available"] = ((gap[0] == 0) & (gap[1] == 0)).astype(float)
     extra["outage_fwd_s"] = np.where(np.isfinite(tau_f), tau_f, -1.0)
     extra["outage_bwd_s"] = np.where(np.isfinite(tau_b), tau_b, -1.0)
     extra["w_forward"] = w_out if w is not None else np.einsum("nii->n", _info_weight(Cp_f, Cp_b)) / 3.0

@@ -36,7 +36,8 @@ def marginalize_linear(gfg: gtsam.GaussianFactorGraph, drop: Iterable[int]) -> g
         drop: keys to eliminate.
 
     Returns:
-        The remaining factors, a Gaussian density on the kept variables equal to the marginal of
+        The factors of ``gfg`` that do not involve ``drop`` plus the new ones from the
+        elimination: together a Gaussian density on the kept variables equal to the marginal of
         ``gfg``'s density (the Schur complement of the dropped block of the information matrix).
     """
     keys = [int(k) for k in drop]

@@ -380,6 +380,7 @@ def run_pass(flight: Flight, rig: Rig, options: WindowOptions | None = None, *, 
         leaving = order[a:a + n_out]
         marg = gtsam.Marginals(linearize(graph, blocks, values), values)
         res.record(values, marg, leaving, pb.qc_counts(leaving), lagged=True)
+        res.seen[leaving] = pb.t_nodes[new[-1]]
         res.record(values, marg if opts.filtered_covariance else None, new, None, lagged=False)
         t2 = time.perf_counter()
         t_cov += t2 - t1
@@ -425,6 +426,7 @@ class _Recorder:
         self.f_cov_v = np.full((K, 3, 3), np.nan)
         self.used = np.zeros(K, int)
         self.rejected = np.zeros(K, int)
+        self.seen = np.full(K, np.nan)
 
     def record(self, values: gtsam.Values, marg: gtsam.Marginals | None, nodes: np.ndarray,
                qc: tuple[np.ndarray, np.ndarray] | None, *, lagged: bool) -> None:
@@ -448,7 +450,8 @@ class _Recorder:
         return PassResult(t_s=t_nodes, enu_p=self.P, enu_v=self.V, enu_R_body=self.R, bias=self.bias,
                           cov_pose=self.cov_pose, cov_v=self.cov_v, filtered_enu_p=self.fP, filtered_enu_v=self.fV,
                           filtered_enu_R_body=self.fR, filtered_cov_pose=self.f_cov_pose,
-                          filtered_cov_v=self.f_cov_v, aiding_used=self.used, aiding_rejected=self.rejected, **kw)
+                          filtered_cov_v=self.f_cov_v, aiding_used=self.used, aiding_rejected=self.rejected,
+                          seen_t_s=self.seen, **kw)
 
 
 def _run(args: tuple[Flight, Rig, WindowOptions, bool]) -> PassResult:

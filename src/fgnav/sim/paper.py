@@ -79,6 +79,9 @@ class PaperScenario:
         correlated_fraction: share of the GNSS position standard deviation carried by the
             Gauss-Markov component.
         correlation_time_s: its correlation time [s].
+        accel_bias_rw: accelerometer bias random walk the rig declares [m/s^2/sqrt(s)] (the
+            simulated biases are constant; this is the solver's process-noise model).
+        gyro_bias_rw: gyro bias random walk the rig declares [rad/s/sqrt(s)].
     """
 
     seed: int = 2024
@@ -104,6 +107,8 @@ class PaperScenario:
     laser_sigma_angle_deg: float = 0.05
     radar_sigma_range_m: float = 1.0
     radar_sigma_angle_deg: float = 0.3
+    accel_bias_rw: float = 2.0e-5
+    gyro_bias_rw: float = 1.0e-5
     extra_stations: tuple[Station, ...] = field(default=())
 
 
@@ -314,8 +319,8 @@ def simulate_paper_flight(scenario: PaperScenario | None = None) -> SimulatedFli
     rig = Rig(
         origin=sc.origin,
         imu=ImuConfig(accel=TABLE1_ACCEL, gyro=TABLE2_GYRO,
-                      accelerometer_noise_density=accel_nd, accelerometer_random_walk=2.0e-5,
-                      gyroscope_noise_density=gyro_nd, gyroscope_random_walk=1.0e-5,
+                      accelerometer_noise_density=accel_nd, accelerometer_random_walk=sc.accel_bias_rw,
+                      gyroscope_noise_density=gyro_nd, gyroscope_random_walk=sc.gyro_bias_rw,
                       accel_bias_sigma=max(sc.accel_bias_ug, 1.0) * UG,
                       gyro_bias_sigma=max(sc.gyro_bias_deg_h, 0.1) * DEG / 3600.0, earth_rotation=True),
         gnss=GnssConfig(lever_arm=tuple(lever), sigma_pos=tuple(sig_w), sigma_vel=(sc.gnss_sigma_vel,) * 3,
@@ -356,3 +361,50 @@ def write_simulation(sim: SimulatedFlight, out_dir: str | Path, *, overwrite: bo
     save_rig(sim.rig, paths["rig"])
     write_trajectory(paths["truth"], sim.truth)
     return paths
+
+
+def turn_windows(duration_s: float, *, min_length_s: float = 10.0) -> list[tuple[float, float]]:
+    """(start [s], length [s]) of the turns of the paper flight's command profile.
+
+    Args:
+        duration_s: flight length [s].
+        min_length_s: shortest turn segment reported [s].
+    """
+    out = []
+    t = 0.0
+    for seg in paper_segments(duration_s):
+        if seg.turn_rate != 0.0 and seg.duration_s >= min_length_s:
+            out.append((t, seg.duration_s))
+        t += seg.duration_s
+    return out
+
+
+ADIS16465 = {
+    "imu_rate_hz": 200.0,
+    "gyro_bias_deg_h": 2.0,
+    "gyro_arw_deg_rth": 0.15,
+    "accel_bias_ug": 30.0,
+    "accel_vrw_m_s_rth": 0.1,
+    "accel_bias_rw": 2.0e-6,
+    "gyro_bias_rw": 5.0e-7,
+}
+"""ADIS16465-class MEMS IMU (datasheet class: in-run gyro bias stability ~2 deg/h, ARW
+0.15 deg/sqrt(h), VRW 0.1 m/s/sqrt(h), 200 Hz output here; the residual constant biases after
+calibration and the bias random walks the rig declares are our choice)."""
+
+CM_GNSS = {
+    "gnss_sigma_pos": (0.02, 0.02, 0.04),
+    "gnss_sigma_vel": 0.02,
+}
+"""Centimetre-level (RTK/PPK) GNSS at 1 Hz: 2 cm horizontal, 4 cm vertical, 2 cm/s."""
+
+
+def mems_gnss_scenario(base: PaperScenario | None = None, **changes: object) -> PaperScenario:
+    """The paper flight with an ADIS16465-class IMU, cm-level GNSS and no ground stations.
+
+    Args:
+        base: scenario to start from (default: the documented one).
+        changes: further :class:`PaperScenario` fields (e.g. ``gnss_outages``).
+    """
+    sc = base or PaperScenario()
+    return dataclasses.replace(sc, **ADIS16465, **CM_GNSS, laser=False, radar=False, **changes)  # type: ignore[arg-type]

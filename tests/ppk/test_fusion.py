@@ -1,0 +1,154 @@
+# SPDX-License-Identifier: BSD-3-Clause
+# Copyright the fgnav developers
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from fgnav.io.trajectory import Trajectory
+from fgnav.ppk.fusion import (
+    FusionOptions,
+    PassResult,
+    Weighting,
+    fuse_gaussian,
+    fuse_passes,
+    outage_clocks,
+    outage_weights,
+    quality,
+    separation_statistics,
+)
+
+GAP = (100.0, 160.0)  # GNSS missing strictly between these epochs
+
+
+def _gnss() -> np.ndarray:
+    t = np.arange(0.0, 301.0)
+    return t[(t <= GAP[0]) | (t >= GAP[1])]
+
+
+def test_weights_equal_while_gnss_healthy() -> None:
+    t = np.arange(0.0, 100.0, 0.2)
+    w, q_f, q_b = outage_weights(t, _gnss(), FusionOptions())
+    np.testing.assert_array_equal(w, 0.5)
+    np.testing.assert_array_equal(q_f, 1.0)
+
+
+def test_weights_at_outage_edges() -> None:
+    opts = FusionOptions()
+    eps = 0.2
+    t = np.array([GAP[0] + eps, 0.5 * (GAP[0] + GAP[1]), GAP[1] - eps])
+    w, _, _ = outage_weights(t, _gnss(), opts)
+    # just after the outage starts the forward pass has barely lost GNSS, the backward one has
+    # been without it for the whole outage: and the reverse at the end
+    q_short, q_long = quality(np.array([eps]), opts)[0], quality(np.array([GAP[1] - GAP[0] - eps]), opts)[0]
+    assert w[0] == pytest.approx(q_short / (q_short + q_long))
+    assert w[0] > 0.99
+    assert w[1] == pytest.approx(0.5)
+    assert w[2] == pytest.approx(1.0 - w[0])
+    dense = np.linspace(GAP[0] + eps, GAP[1] - eps, 200)
+    assert np.all(np.diff(outage_weights(dense, _gnss(), opts)[0]) < 0)
+
+
+def test_decay_law_is_configurable() -> None:
+    t = np.array([GAP[0] + 10.0])
+    slow = outage_weights(t, _gnss(), FusionOptions(decay_time_s=100.0))[0]
+    fast = outage_weights(t, _gnss(), FusionOptions(decay_time_s=2.0))[0]
+    # the forward pass is 10 s into a 60 s outage: the backward clock reads 50 s
+    assert fast > slow > 0.5
+
+
+def test_bridged_estimates_count_from_the_nearer_end() -> None:
+    t = np.array([GAP[0] + 5.0, GAP[1] - 5.0])
+    tau_f, tau_b = outage_clocks(t, _gnss(), 2.5, seen_forward_s=t + 100.0, seen_backward_s=t - 100.0)
+    np.testing.assert_allclose(tau_f, 5.0)
+    np.testing.assert_allclose(tau_b, 5.0)
+    tau_f, tau_b = outage_clocks(t, _gnss(), 2.5)
+    np.testing.assert_allclose(tau_f, [5.0, 55.0])
+    np.testing.assert_allclose(tau_b, [55.0, 5.0])
+
+
+def test_no_gnss_before_first_epoch_counts_for_forward_only() -> None:
+    g = np.arange(50.0, 100.0)
+    tau_f, tau_b = outage_clocks(np.array([10.0]), g, 2.5)
+    assert math.isinf(tau_f[0]) and tau_b[0] == pytest.approx(40.0)
+    w, _, _ = outage_weights(np.array([10.0]), g, FusionOptions())
+    assert w[0] == 0.0
+
+
+def test_information_fusion_of_independent_estimates(rng: np.random.Generator) -> None:
+    n = 5
+    L = rng.normal(0, 1, (2, n, 3, 3))
+    C = L @ np.swapaxes(L, 2, 3) + np.eye(3)
+    x = rng.normal(0, 1, (2, n, 3))
+    xf, Cf = fuse_gaussian(x[0], C[0], x[1], C[1], None, np.zeros(n))
+    I = np.linalg.inv(C[0]) + np.linalg.inv(C[1])
+    np.testing.assert_allclose(Cf, np.linalg.inv(I), rtol=1e-9, atol=1e-12)
+    ref = np.linalg.solve(I, (np.linalg.inv(C[0]) @ x[0][..., None] + np.linalg.inv(C[1]) @ x[1][..., None]))
+    np.testing.assert_allclose(xf, ref[..., 0], rtol=1e-9, atol=1e-12)
+
+
+def test_fully_correlated_equal_estimates_keep_their_covariance() -> None:
+    C = np.tile(np.diag([1.0, 4.0, 9.0]), (3, 1, 1))
+    x = np.zeros((3, 3))
+    _, Cf = fuse_gaussian(x, C, x, C, np.full(3, 0.5), np.ones(3))
+    np.testing.assert_allclose(Cf, C)
+    _, Ci = fuse_gaussian(x, C, x, C, np.full(3, 0.5), np.zeros(3))
+    np.testing.assert_allclose(Ci, C / 2)
+
+
+def _pass(t: np.ndarray, R: np.ndarray, p: np.ndarray, sigma: float, *, backward: bool) -> PassResult:
+    n = len(t)
+    cov_pose = np.tile(np.eye(6) * sigma**2, (n, 1, 1))
+    nan3 = np.full((n, 3), np.nan)
+    return PassResult(t_s=t, enu_p=p, enu_v=np.zeros((n, 3)), enu_R_body=R, bias=np.zeros((n, 6)),
+                      cov_pose=cov_pose, cov_v=np.tile(np.eye(3) * sigma**2, (n, 1, 1)), filtered_enu_p=nan3,
+                      filtered_enu_v=nan3, filtered_enu_R_body=np.full((n, 3, 3), np.nan),
+                      filtered_cov_pose=np.full((n, 6, 6), np.nan), filtered_cov_v=np.full((n, 3, 3), np.nan),
+                      aiding_used=np.ones(n, int), aiding_rejected=np.zeros(n, int), backward=backward,
+                      seen_t_s=t, origin=(43.0, 125.0, 200.0), gnss_t_s=_gnss())
+
+
+def test_attitude_is_fused_on_the_manifold() -> None:
+    t = np.array([10.0, 20.0])
+    # yaw +170 deg and -170 deg: the geodesic mean is 180 deg, the Euler mean 0 deg
+    Rf = Rotation.from_euler("z", [[170.0], [170.0]], degrees=True).as_matrix()
+    Rb = Rotation.from_euler("z", [[-170.0], [-170.0]], degrees=True).as_matrix()
+    p = np.zeros((2, 3))
+    for weighting in Weighting:
+        traj = fuse_passes(_pass(t, Rf, p, 0.1, backward=False), _pass(t, Rb, p, 0.1, backward=True),
+                           FusionOptions(weighting=weighting))
+        yaw = np.degrees(traj.rpy[:, 2])
+        np.testing.assert_allclose(np.abs(yaw), 180.0, atol=1e-6)
+        np.testing.assert_allclose(np.degrees(traj.extra["sep_att_z"]), -20.0, atol=1e-6)
+
+
+def test_fused_trajectory_qc_columns_and_statistics() -> None:
+    t = np.array([50.0, 130.0, 200.0])
+    R = np.tile(np.eye(3), (3, 1, 1))
+    pf = np.array([[0.0, 0, 0], [1.0, 0, 0], [0.0, 0, 0]])
+    pb = np.array([[0.2, 0, 0], [-1.0, 0, 0], [0.0, 0, 0]])
+    traj = fuse_passes(_pass(t, R, pf, 0.5, backward=False), _pass(t, R, pb, 0.5, backward=True))
+    assert isinstance(traj, Trajectory)
+    np.testing.assert_array_equal(traj.extra["gnss_available"], [1.0, 0.0, 1.0])
+    np.testing.assert_allclose(traj.extra["sep_e"], pf[:, 0] - pb[:, 0])
+    stats = separation_statistics(traj)
+    row = stats[(stats.quantity == "position") & (stats.subset == "outage")].iloc[0]
+    assert row["count"] == 1 and row["max"] == pytest.approx(2.0)
+    row = stats[(stats.quantity == "position") & (stats.subset == "all")].iloc[0]
+    assert row["mean"] == pytest.approx((0.2 + 2.0 + 0.0) / 3)
+    assert {"rmse", "mean", "median", "std", "min", "max"} <= set(stats.columns)
+
+
+def test_separation_statistics_needs_qc_columns() -> None:
+    t = np.array([0.0, 1.0])
+    z = np.zeros((2, 3))
+    with pytest.raises(KeyError, match="sep_e"):
+        separation_statistics(Trajectory(t_s=t, enu_p=z, enu_v=z, rpy=z, origin=(0.0, 0.0, 0.0)))
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(11)

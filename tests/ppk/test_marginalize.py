@@ -1,0 +1,102 @@
+# SPDX-License-Identifier: BSD-3-Clause
+# Copyright the fgnav developers
+from __future__ import annotations
+
+import gtsam
+import numpy as np
+import pytest
+
+from fgnav.ppk.marginalize import marginal_prior, marginalize_linear
+
+A = gtsam.symbol_shorthand.A
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(7)
+
+
+def _chain(rng: np.random.Generator, n: int) -> tuple[gtsam.NonlinearFactorGraph, gtsam.Values]:
+    """A chain of n Vector3 states: a prior on the first, random-noise 'odometry' between
+    neighbours, and absolute fixes on some states (a linear problem)."""
+    graph = gtsam.NonlinearFactorGraph()
+    values = gtsam.Values()
+    truth = np.cumsum(rng.normal(0, 1, (n, 3)), axis=0)
+    graph.add(gtsam.PriorFactorVector(A(0), truth[0] + rng.normal(0, 0.5, 3),
+                                      gtsam.noiseModel.Diagonal.Sigmas(np.full(3, 0.5))))
+    for i in range(n - 1):
+        s = rng.uniform(0.1, 0.5, 3)
+        graph.add(gtsam.BetweenFactorVector(A(i), A(i + 1), truth[i + 1] - truth[i] + rng.normal(0, 1, 3) * s,
+                                            gtsam.noiseModel.Diagonal.Sigmas(s)))
+    for i in range(2, n, 3):
+        s = rng.uniform(0.5, 2.0, 3)
+        graph.add(gtsam.PriorFactorVector(A(i), truth[i] + rng.normal(0, 1, 3) * s,
+                                          gtsam.noiseModel.Diagonal.Sigmas(s)))
+    for i in range(n):
+        values.insert(A(i), truth[i] + rng.normal(0, 3, 3))  # a poor linearization point
+    return graph, values
+
+
+def _solution(graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, keys: list[int]
+              ) -> tuple[np.ndarray, np.ndarray]:
+    res = gtsam.GaussNewtonOptimizer(graph, values).optimize()
+    m = gtsam.Marginals(graph, res)
+    kv = gtsam.KeyVector()
+    for k in keys:
+        kv.append(k)
+    mean = np.concatenate([res.atVector(k) for k in keys])
+    return mean, m.jointMarginalCovariance(kv).fullMatrix()
+
+
+def _split(graph: gtsam.NonlinearFactorGraph, drop: set[int]) -> tuple[gtsam.NonlinearFactorGraph,
+                                                                      gtsam.NonlinearFactorGraph]:
+    touching, rest = gtsam.NonlinearFactorGraph(), gtsam.NonlinearFactorGraph()
+    for i in range(graph.size()):
+        f = graph.at(i)
+        (touching if drop & {int(k) for k in f.keys()} else rest).add(f)
+    return touching, rest
+
+
+@pytest.mark.parametrize("n_drop", [1, 4, 7])
+def test_marginal_prior_matches_batch_on_linear_chain(rng: np.random.Generator, n_drop: int) -> None:
+    n = 12
+    graph, values = _chain(rng, n)
+    drop = {A(i) for i in range(n_drop)}
+    kept = [A(i) for i in range(n_drop, n)]
+    mean_b, cov_b = _solution(graph, values, kept)
+
+    touching, rest = _split(graph, drop)
+    priors = marginal_prior(touching, [], values, drop)
+    assert priors, "the marginal must leave a prior on the separator"
+    assert all(not ({int(k) for k in f.keys()} & drop) for f in priors)
+    window = gtsam.NonlinearFactorGraph(rest)
+    for f in priors:
+        window.add(f)
+    kept_values = gtsam.Values()
+    for k in kept:
+        kept_values.insert(k, values.atVector(k))
+    mean_w, cov_w = _solution(window, kept_values, kept)
+    np.testing.assert_allclose(mean_w, mean_b, atol=1e-8 * (1 + np.abs(mean_b).max()))
+    np.testing.assert_allclose(cov_w, cov_b, atol=1e-10, rtol=1e-8)
+
+
+def test_marginalize_linear_is_the_schur_complement(rng: np.random.Generator) -> None:
+    graph, values = _chain(rng, 6)
+    gfg = graph.linearize(values)
+    keys = [A(i) for i in range(6)]
+    order = gtsam.Ordering()
+    for k in keys:
+        order.push_back(k)
+    H, eta = gfg.hessian(order)
+    drop = [A(0), A(1)]
+    d = 6  # two Vector3 variables
+    schur = H[d:, d:] - H[d:, :d] @ np.linalg.solve(H[:d, :d], H[:d, d:])
+    rem = marginalize_linear(gfg, drop)
+    order_k = gtsam.Ordering()
+    for k in keys[2:]:
+        order_k.push_back(k)
+    # the remaining graph holds the untouched factors plus the Schur-complement factor
+    H2, eta2 = rem.hessian(order_k)
+    np.testing.assert_allclose(H2, schur, rtol=1e-9, atol=1e-9)
+    eta_s = eta[d:] - H[d:, :d] @ np.linalg.solve(H[:d, :d], eta[:d])
+    np.testing.assert_allclose(eta2, eta_s, rtol=1e-9, atol=1e-9)
