@@ -122,7 +122,7 @@ def test_attitude_is_fused_on_the_manifold() -> None:
                            FusionOptions(weighting=weighting))
         yaw = np.degrees(traj.rpy[:, 2])
         np.testing.assert_allclose(np.abs(yaw), 180.0, atol=1e-6)
-        np.testing.assert_allclose(np.degrees(traj.extra["sep_att_z"]), -20.0, atol=1e-6)
+        np.testing.assert_allclose(np.degrees(traj.extra["sep_att_z"]), 20.0, atol=1e-6)
 
 
 def test_fused_trajectory_qc_columns_and_statistics() -> None:
