@@ -378,7 +378,13 @@ def run_pass(flight: Flight, rig: Rig, options: WindowOptions | None = None, *, 
         t_opt += t1 - t0
         n_out = max(0, (b - a) - W) if b < K else b - a
         leaving = order[a:a + n_out]
-        marg = gtsam.Marginals(linearize(graph, blocks, values), values)
+        try:
+            marg = gtsam.Marginals(linearize(graph, blocks, values), values)
+        except RuntimeError as err:
+            raise SolverError(
+                f"{'backward' if backward else 'forward'} pass: the window's covariance is numerically "
+                f"indeterminate at t = {pb.t_nodes[lo]:.2f}..{pb.t_nodes[hi]:.2f} s (keyframes very close "
+                f"together? raise snap_threshold_s, now {opts.solver.snap_threshold_s} s)") from err
         res.record(values, marg, leaving, pb.qc_counts(leaving), lagged=True)
         res.seen[leaving] = pb.t_nodes[new[-1]]
         res.record(values, marg if opts.filtered_covariance else None, new, None, lagged=False)

@@ -1,0 +1,136 @@
+# SPDX-License-Identifier: BSD-3-Clause
+# Copyright the fgnav developers
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from fgnav import ppk
+from fgnav.io.trajectory import Trajectory
+from fgnav.ppk.batch import BatchOptions, assign_nodes, node_times, solve_batch
+from fgnav.ppk.imu import prepare_imu
+from fgnav.ppk.measurements import collect
+from fgnav.ppk.window import WindowOptions, run_pass, solve_window
+from fgnav.sim.paper import PaperScenario, SimulatedFlight, simulate_paper_flight
+
+OUTAGE = (85.0, 30.0)  # inside the first turn (82-112 s)
+OCCLUSION = (90.0, 15.0)
+
+
+@pytest.fixture(scope="module")
+def gnss_only() -> SimulatedFlight:
+    return simulate_paper_flight(PaperScenario(duration_s=130.0, laser=False, radar=False, seed=5))
+
+
+@pytest.fixture(scope="module")
+def outage_flight() -> SimulatedFlight:
+    return simulate_paper_flight(PaperScenario(duration_s=150.0, seed=9, gnss_outages=(OUTAGE,),
+                                               track_occlusions=(OCCLUSION,)))
+
+
+def _errors(traj: Trajectory, sim: SimulatedFlight) -> np.ndarray:
+    tt = sim.truth
+    ref = np.column_stack([np.interp(traj.t_s, tt.t_s, tt.enu_p[:, i]) for i in range(3)])
+    return traj.enu_p - ref
+
+
+def _in_outage(t: np.ndarray) -> np.ndarray:
+    return (t >= OUTAGE[0]) & (t < OUTAGE[0] + OUTAGE[1])
+
+
+def test_window_without_marginalization_is_the_batch_smoother(gnss_only: SimulatedFlight) -> None:
+    batch = solve_batch(gnss_only.flight, gnss_only.rig).trajectory
+    k = len(batch.t_s)
+    win = solve_window(gnss_only.flight, gnss_only.rig, "forward",
+                       WindowOptions(window_nodes=k + 1, step_nodes=k)).trajectory
+    np.testing.assert_allclose(win.t_s, batch.t_s)
+    np.testing.assert_allclose(win.enu_p, batch.enu_p, atol=1e-4)
+    assert batch.sigma_p is not None and win.sigma_p is not None
+    np.testing.assert_allclose(win.sigma_p, batch.sigma_p, rtol=1e-3)
+
+
+def test_fixed_lag_window_stays_within_the_smoother_uncertainty(gnss_only: SimulatedFlight) -> None:
+    batch = solve_batch(gnss_only.flight, gnss_only.rig).trajectory
+    opts = WindowOptions(window_nodes=20, step_nodes=10)
+    fwd = solve_window(gnss_only.flight, gnss_only.rig, "forward", opts)
+    assert fwd.diagnostics["steps"] > 2  # the window really slid and marginalized
+    win = fwd.trajectory
+    assert batch.sigma_p is not None and win.sigma_p is not None
+    # a fixed-lag estimate differs from the full smoother by less than its own uncertainty
+    inside = np.abs(win.enu_p - batch.enu_p) < 2 * win.sigma_p
+    assert inside.mean() > 0.95
+    # the filtered (newest-state) estimate is kept beside it, and the fixed lag refines it
+    filt_p = np.column_stack([win.extra[f"filt_{c}"] for c in "enu"])
+    assert np.isfinite(filt_p).all()
+    ref = np.column_stack([np.interp(win.t_s, gnss_only.truth.t_s, gnss_only.truth.enu_p[:, i]) for i in range(3)])
+    assert np.abs(win.enu_p - ref).mean() < np.abs(filt_p - ref).mean()
+
+
+def test_backward_pass_against_truth_and_forward(gnss_only: SimulatedFlight) -> None:
+    opts = WindowOptions(window_nodes=20, step_nodes=10)
+    bwd = solve_window(gnss_only.flight, gnss_only.rig, "backward", opts)
+    fwd = solve_window(gnss_only.flight, gnss_only.rig, "forward", opts)
+    assert bwd.diagnostics["direction"] == "backward"
+    e_b, e_f = _errors(bwd.trajectory, gnss_only), _errors(fwd.trajectory, gnss_only)
+    sig = bwd.trajectory.sigma_p
+    assert sig is not None
+    assert (np.abs(e_b) < 3 * sig).mean() > 0.95
+    # the backward pass is initialised at the end: it is as good there as forward at the start
+    n = 10
+    assert np.abs(e_b[-n:]).mean() < 3 * np.abs(e_f[:n]).mean() + 3 * sig[-n:].mean()
+    assert np.abs(e_b).mean() < 2 * np.abs(e_f).mean()
+
+
+def test_node_association_vs_insertion(outage_flight: SimulatedFlight) -> None:
+    sim = outage_flight
+    imu, meas = prepare_imu(sim.flight, sim.rig), collect(sim.flight, sim.rig)
+    # a threshold of a couple of IMU samples inserts nearly every station epoch as a node (a
+    # zero threshold would create keyframes 13 ms apart, whose IMU factors make the window's
+    # marginal covariances numerically indeterminate)
+    snap, insert = BatchOptions(snap_threshold_s=0.1), BatchOptions(snap_threshold_s=0.02)
+    t_snap, t_ins = node_times(meas, imu, snap), node_times(meas, imu, insert)
+    station_t = np.concatenate([tr.t_s for tr in meas.tracks])
+    inside = (station_t >= t_ins[0]) & (station_t <= t_ins[-1])
+    # insertion: station epochs become nodes; association: fewer nodes, epochs attached with
+    # the IMU-propagated pose (nonzero delta) within the threshold
+    assert np.isin(station_t[inside], t_ins).mean() > 0.7
+    assert len(t_snap) < len(t_ins)
+    of = assign_nodes(meas, t_snap, snap)
+    for tr in meas.tracks:
+        n = of[tr.model.station_id]
+        ok = n >= 0
+        delta = tr.t_s[ok] - t_snap[n[ok]]
+        assert np.abs(delta).max() <= 0.1 + 1e-9
+        assert np.count_nonzero(delta) > 0
+    errs = {}
+    for name, so in (("snap", snap), ("insert", insert)):
+        opts = WindowOptions(window_nodes=30, step_nodes=15, solver=dataclasses.replace(
+            WindowOptions().solver, snap_threshold_s=so.snap_threshold_s))
+        traj = solve_window(sim.flight, sim.rig, "forward", opts).trajectory
+        assert traj.sigma_p is not None
+        e = _errors(traj, sim)
+        assert (np.abs(e) < 3 * traj.sigma_p).mean() > 0.95
+        errs[name] = np.abs(e).mean()
+    assert errs["snap"] < 1.5 * errs["insert"]
+
+
+def test_combined_short_flight_with_outage_against_truth(outage_flight: SimulatedFlight) -> None:
+    sim = outage_flight
+    sol = ppk.solve(sim.flight, sim.rig, method="combined")
+    traj = sol.trajectory
+    assert traj.meta["method"] == "combined" and "window_nodes" in traj.meta["options"]
+    o = _in_outage(traj.t_s)
+    assert traj.extra["gnss_available"][o].max() == 0.0 and traj.extra["gnss_available"][~o].mean() > 0.9
+    e_c = np.linalg.norm(_errors(traj, sim), axis=1)[o]
+    e_f = np.linalg.norm(_errors(sol.diagnostics["forward_trajectory"], sim), axis=1)[o]
+    e_b = np.linalg.norm(_errors(sol.diagnostics["backward_trajectory"], sim), axis=1)[o]
+    assert e_c.mean() <= max(e_f.mean(), e_b.mean())
+    assert e_c.max() <= max(e_f.max(), e_b.max())
+    assert traj.sigma_p is not None
+    inside = np.abs(_errors(traj, sim)) < 2 * traj.sigma_p
+    assert inside.mean() > 0.9
+    for col in ("sep_e", "sep_vn", "sep_att_z", "aiding_used_fwd", "aiding_rejected_bwd", "w_forward"):
+        assert col in traj.extra and np.isfinite(traj.extra[col]).all()
+    assert (traj.extra["aiding_used_fwd"] > 0).mean() > 0.9
