@@ -26,7 +26,7 @@ import numpy as np
 
 from fgnav.io.trajectory import Trajectory
 from fgnav.ppk.batch import solve_batch
-from fgnav.ppk.fusion import FusionOptions, Weighting, fuse_passes, pass_trajectory, separation_statistics
+from fgnav.ppk.fusion import Weighting, fuse_passes, pass_trajectory, separation_statistics
 from fgnav.ppk.window import WindowOptions, run_both
 from fgnav.sim.paper import PaperScenario, SimulatedFlight, mems_gnss_scenario, simulate_paper_flight
 

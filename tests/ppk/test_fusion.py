@@ -84,9 +84,9 @@ def test_information_fusion_of_independent_estimates(rng: np.random.Generator) -
     C = L @ np.swapaxes(L, 2, 3) + np.eye(3)
     x = rng.normal(0, 1, (2, n, 3))
     xf, Cf = fuse_gaussian(x[0], C[0], x[1], C[1], None, np.zeros(n))
-    I = np.linalg.inv(C[0]) + np.linalg.inv(C[1])
-    np.testing.assert_allclose(Cf, np.linalg.inv(I), rtol=1e-9, atol=1e-12)
-    ref = np.linalg.solve(I, (np.linalg.inv(C[0]) @ x[0][..., None] + np.linalg.inv(C[1]) @ x[1][..., None]))
+    info = np.linalg.inv(C[0]) + np.linalg.inv(C[1])
+    np.testing.assert_allclose(Cf, np.linalg.inv(info), rtol=1e-9, atol=1e-12)
+    ref = np.linalg.solve(info, (np.linalg.inv(C[0]) @ x[0][..., None] + np.linalg.inv(C[1]) @ x[1][..., None]))
     np.testing.assert_allclose(xf, ref[..., 0], rtol=1e-9, atol=1e-12)
 
 

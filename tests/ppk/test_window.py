@@ -12,7 +12,7 @@ from fgnav.io.trajectory import Trajectory
 from fgnav.ppk.batch import BatchOptions, assign_nodes, node_times, solve_batch
 from fgnav.ppk.imu import prepare_imu
 from fgnav.ppk.measurements import collect
-from fgnav.ppk.window import WindowOptions, run_pass, solve_window
+from fgnav.ppk.window import WindowOptions, solve_window
 from fgnav.sim.paper import PaperScenario, SimulatedFlight, simulate_paper_flight
 
 OUTAGE = (85.0, 30.0)  # inside the first turn (82-112 s)

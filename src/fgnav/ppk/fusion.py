@@ -124,15 +124,17 @@ class PassResult:
 
 def position_covariance(R: FloatArray, cov_pose: FloatArray) -> FloatArray:
     """(K, 3, 3) ENU position covariance from the body-frame pose covariance."""
-    return np.einsum("nij,njk,nlk->nil", R, cov_pose[:, 3:, 3:], R)
+    out: FloatArray = np.einsum("nij,njk,nlk->nil", R, cov_pose[:, 3:, 3:], R)
+    return out
 
 
 def _sig(C: FloatArray) -> Array3:
-    return np.sqrt(np.maximum(np.einsum("nii->ni", C), 0.0))
+    out: Array3 = np.sqrt(np.maximum(np.einsum("nii->ni", C), 0.0))
+    return out
 
 
 def pass_trajectory(r: PassResult, *, method: str, options: str = "") -> Trajectory:
-    """The fixed-lag trajectory of a pass, the filtered one in ``filt_*`` extra columns."""
+    """Build a pass's fixed-lag trajectory, with the filtered one in ``filt_*`` extra columns."""
     Cp = position_covariance(r.enu_R_body, r.cov_pose)
     fCp = position_covariance(r.filtered_enu_R_body, r.filtered_cov_pose)
     extra = {k: r.bias[:, i] for i, k in enumerate(("bax", "bay", "baz", "bgx", "bgy", "bgz"))}
@@ -224,7 +226,8 @@ def outage_weights(t_s: FloatArray, gnss_t_s: FloatArray, opts: FusionOptions, *
 def _sqrtm(C: FloatArray) -> FloatArray:
     """Symmetric square roots of (K, n, n) covariances."""
     lam, U = np.linalg.eigh(0.5 * (C + np.swapaxes(C, 1, 2)))
-    return np.einsum("nij,nj,nkj->nik", U, np.sqrt(np.maximum(lam, 0.0)), U)
+    out: FloatArray = np.einsum("nij,nj,nkj->nik", U, np.sqrt(np.maximum(lam, 0.0)), U)
+    return out
 
 
 def fuse_gaussian(x_f: FloatArray, C_f: FloatArray, x_b: FloatArray, C_b: FloatArray, w_f: FloatArray | None,
@@ -232,8 +235,10 @@ def fuse_gaussian(x_f: FloatArray, C_f: FloatArray, x_b: FloatArray, C_b: FloatA
     """Weighted combination of two correlated estimates.
 
     Args:
-        x_f, x_b: (K, n) the two estimates (for attitude: 0 and the tangent difference).
-        C_f, C_b: (K, n, n) their covariances.
+        x_f: (K, n) forward estimate (for attitude: zero, the tangent origin).
+        C_f: (K, n, n) its covariance.
+        x_b: (K, n) backward estimate (for attitude: the tangent difference).
+        C_b: (K, n, n) its covariance.
         w_f: (K,) scalar forward weights, or None for information (covariance) weighting.
         rho: (K,) correlation coefficient of the two errors (module docstring).
 
@@ -252,7 +257,9 @@ def fuse_gaussian(x_f: FloatArray, C_f: FloatArray, x_b: FloatArray, C_b: FloatA
         W_b = (1.0 - w_f)[:, None, None] * eye
     x = np.einsum("nij,nj->ni", W_f, x_f) + np.einsum("nij,nj->ni", W_b, x_b)
     X = _sqrtm(C_f) @ _sqrtm(C_b)
-    WT = lambda M: np.swapaxes(M, 1, 2)  # noqa: E731
+    def WT(M: FloatArray) -> FloatArray:  # noqa: N802
+        return np.swapaxes(M, 1, 2)
+
     cross = W_f @ X @ WT(W_b)
     C = W_f @ C_f @ WT(W_f) + W_b @ C_b @ WT(W_b) + rho[:, None, None] * (cross + WT(cross))
     return x, 0.5 * (C + WT(C))

@@ -1,11 +1,11 @@
 # SPDX-License-Identifier: BSD-3-Clause
 # Copyright the fgnav developers
-"""Marginalization of states leaving a sliding window (Schur complement on the linearized graph).
+r"""Marginalization of states leaving a sliding window (Schur complement on the linearized graph).
 
 The states to drop and every factor that touches them are linearized at the current estimate;
 gtsam eliminates the dropped variables (``GaussianFactorGraph.eliminatePartialMultifrontal``,
 a sparse Schur complement) and the factors that remain on the kept variables (the separator)
-become :class:`gtsam.LinearContainerFactor`\\ s. Such a factor stores its linearization point and
+become :class:`gtsam.LinearContainerFactor`\ s. Such a factor stores its linearization point and
 evaluates, at any later estimate ``x``, the linear residual ``A (x [-] x_lin) - b``: its Jacobian
 is frozen at the first estimate (first-estimate Jacobians for the prior), while every other
 factor on the separator is relinearized normally. The small inconsistency this creates is the

@@ -1,7 +1,6 @@
 # SPDX-License-Identifier: BSD-3-Clause
 # Copyright the fgnav developers
-"""Forward and backward sliding-window factor graphs, and their fusion (``forward``,
-``backward``, ``combined``).
+"""Forward and backward sliding-window factor graphs and their fusion (``combined``).
 
 Keyframes are the batch smoother's (:func:`fgnav.ppk.batch.node_times`: a node at every GNSS
 epoch, station epochs within ``snap_threshold_s`` of a node attached to it with the
@@ -86,7 +85,7 @@ class WindowOptions:
     """
 
     window_nodes: int = 40
-    step_nodes: int = 10
+    step_nodes: int = 20
     solver: BatchOptions = field(default_factory=_default_solver)
     fusion: FusionOptions = field(default_factory=FusionOptions)
     parallel: bool = True
@@ -124,7 +123,7 @@ def _moving_at_end(meas: Measurements, speed: float = 0.3) -> bool:
 
 
 def _slice_rows(rows: Any, mask: np.ndarray, **overrides: Any) -> Any:
-    """A copy of a vectorized block keeping the rows in ``mask``."""
+    """Copy a vectorized block, keeping the rows in ``mask``."""
     n = len(rows.x_keys)
     kw = {}
     for f in dataclasses.fields(rows):
@@ -238,8 +237,8 @@ class _Problem:
         gj = np.flatnonzero((self.gnss_node >= lo) & (self.gnss_node <= hi))
         for j in gj:
             graph.add(self.gnss_factor(int(j)))
-        for i in np.flatnonzero(self.zupt[lo:hi + 1]) + lo:
-            graph.add(gtsam.PriorFactorVector(V(int(i)), np.zeros(3), self.zupt_noise))
+        for z in np.flatnonzero(self.zupt[lo:hi + 1]) + lo:
+            graph.add(gtsam.PriorFactorVector(V(int(z)), np.zeros(3), self.zupt_noise))
         blocks: list[Any] = []
         if self.stations is not None:
             m = (self.st_node >= lo) & (self.st_node <= hi)
@@ -263,7 +262,8 @@ class _Problem:
         for j in gj:
             f = self.gnss_factor(int(j))
             assert g is not None
-            e = float(np.linalg.norm(np.asarray(f.unwhitenedError(values)) / g.sigma_p[j]))
+            err = np.asarray(f.unwhitenedError(values))  # type: ignore[attr-defined]
+            e = float(np.linalg.norm(err / g.sigma_p[j]))
             s = e / thr_g if e > thr_g else 1.0
             if (s > 1.0) != (self.gnss_scale[j] > 1.0) or (s > 1.0 and abs(s / self.gnss_scale[j] - 1) > 0.5):
                 self.gnss_scale[j] = s
@@ -302,8 +302,9 @@ class _Problem:
         return used, rej
 
     # ---- initial values of a new node
-    def predict(self, values: gtsam.Values, i_from: int, i_to: int) -> tuple[gtsam.NavState, gtsam.imuBias.ConstantBias]:
-        """State at node ``i_to`` predicted with the IMU from the estimate at its neighbour ``i_from``."""
+    def predict(self, values: gtsam.Values, i_from: int, i_to: int
+                ) -> tuple[gtsam.NavState, gtsam.imuBias.ConstantBias]:
+        """Predict the state at node ``i_to`` predicted with the IMU from the estimate at its neighbour ``i_from``."""
         bias = values.atConstantBias(B(i_from))
         st = gtsam.NavState(values.atPose3(X(i_from)), values.atVector(V(i_from)))
         if i_to == i_from + 1:

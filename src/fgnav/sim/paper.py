@@ -400,7 +400,7 @@ CM_GNSS = {
 
 
 def mems_gnss_scenario(base: PaperScenario | None = None, **changes: object) -> PaperScenario:
-    """The paper flight with an ADIS16465-class IMU, cm-level GNSS and no ground stations.
+    """Make the paper flight with an ADIS16465-class IMU, cm-level GNSS and no ground stations.
 
     Args:
         base: scenario to start from (default: the documented one).
