@@ -17,7 +17,11 @@ Weights (:class:`Weighting`):
   random walk and bias driven drift), levelled off below ``decay_time_s``. Before the first GNSS
   epoch the forward pass counts as in an outage since the start; after the last one, the
   backward pass likewise.
-- ``information``: the covariance-weighted mean, ``W_f = (P_f^-1 + P_b^-1)^-1 P_f^-1``.
+- ``information``: the covariance-weighted mean, ``W_f = (P_f^-1 + P_b^-1)^-1 P_f^-1``, for
+  position, velocity and attitude separately.
+- ``joint``: the same on the joint 9-D state (attitude, position, velocity with their
+  cross-covariances), in the tangent space at the forward estimate: the two-filter smoother's
+  combination step.
 
 Fused covariance. The two passes share data (both windows see the measurements near each
 epoch), so their errors are correlated and the textbook ``(P_f^-1 + P_b^-1)^-1`` would be
@@ -25,7 +29,8 @@ overconfident (by up to sqrt(2) while GNSS is healthy). The fused covariance is 
 linear combination, ``W_f P_f W_f^T + W_b P_b W_b^T + rho (W_f C W_b^T + W_b C^T W_f^T)`` with
 ``C = P_f^(1/2) P_b^(1/2)`` and a correlation ``rho = q_f q_b`` (``correlation_scale``
 times it): 1 while GNSS is healthy (both passes are then the same smoother), falling to 0 deep in
-an outage where the two passes rest on disjoint data.
+an outage where the two passes rest on disjoint data; 1 again where both fixed-lag estimates
+have seen both ends of the gap (:func:`correlation`).
 """
 
 from __future__ import annotations
@@ -50,6 +55,7 @@ class Weighting(enum.Enum):
 
     OUTAGE = "outage"
     INFORMATION = "information"
+    JOINT = "joint"
 
 
 @dataclass(frozen=True)
@@ -85,6 +91,7 @@ class PassResult:
         cov_pose: (K, 6, 6) marginal covariance of the pose, gtsam tangent [rot, trans], body
             frame.
         cov_v: (K, 3, 3) of the velocity, ENU.
+        cov_state: (K, 9, 9) joint covariance of pose and velocity, ``[rot, trans, vel]``.
         filtered_enu_p, filtered_enu_v, filtered_enu_R_body, filtered_cov_pose, filtered_cov_v:
             the same at the step that inserted each keyframe (filtered estimate).
         aiding_used: (K,) aiding factors used at each keyframe.
@@ -94,6 +101,7 @@ class PassResult:
             when each fixed-lag estimate was taken [s].
         origin: ENU origin.
         gnss_t_s: (M,) GNSS epochs of the flight [s].
+        aiding_t_s: (L,) epochs of every position aiding (GNSS and stations) [s].
         timings: wall time per stage [s].
         diagnostics: counts.
         notes: provenance notes.
@@ -106,6 +114,7 @@ class PassResult:
     bias: FloatArray
     cov_pose: FloatArray
     cov_v: FloatArray
+    cov_state: FloatArray
     filtered_enu_p: Array3
     filtered_enu_v: Array3
     filtered_enu_R_body: FloatArray
@@ -117,6 +126,7 @@ class PassResult:
     seen_t_s: FloatArray
     origin: tuple[float, float, float]
     gnss_t_s: FloatArray
+    aiding_t_s: FloatArray
     timings: Mapping[str, float] = field(default_factory=dict)
     diagnostics: Mapping[str, Any] = field(default_factory=dict)
     notes: tuple[str, ...] = ()
@@ -291,8 +301,10 @@ def fuse_passes(fw: PassResult, bw: PassResult, opts: FusionOptions | None = Non
     t = fw.t_s
     seen = {"seen_forward_s": fw.seen_t_s, "seen_backward_s": bw.seen_t_s}
     w_out, q_f, q_b = outage_weights(t, fw.gnss_t_s, o, **seen)
-    rho = np.clip(o.correlation_scale * q_f * q_b, 0.0, 1.0)
+    rho = correlation(t, fw, bw, q_f, q_b, o)
     w = w_out if o.weighting is Weighting.OUTAGE else None
+    if o.weighting is Weighting.JOINT:
+        return _fuse_joint(fw, bw, rho, w_out, o, options)
     Cp_f, Cp_b = position_covariance(fw.enu_R_body, fw.cov_pose), position_covariance(bw.enu_R_body, bw.cov_pose)
     p, Cp = fuse_gaussian(fw.enu_p, Cp_f, bw.enu_p, Cp_b, w, rho)
     v, Cv = fuse_gaussian(fw.enu_v, fw.cov_v, bw.enu_v, bw.cov_v, w, rho)
@@ -324,6 +336,55 @@ def fuse_passes(fw: PassResult, bw: PassResult, opts: FusionOptions | None = Non
             "notes": "; ".join(dict.fromkeys(fw.notes + bw.notes))}
     return Trajectory(t_s=t, enu_p=p, enu_v=v, rpy=matrix2rpy(R), origin=fw.origin, sigma_p=_sig(Cp),
                       sigma_v=_sig(Cv), sigma_att=_sig(Ca), extra=extra, meta=meta)
+
+
+def correlation(t_s: FloatArray, fw: PassResult, bw: PassResult, q_f: FloatArray, q_b: FloatArray,
+                o: FusionOptions) -> FloatArray:
+    """Modelled correlation of the forward and backward errors at each epoch.
+
+    The clocks here run on gaps of *any* position aiding (GNSS or stations: station-aided
+    passes through a GNSS outage are the same smoother): ``q_f q_b`` of those clocks (1 while
+    aided, towards 0 deep in an unaided gap where the passes rest on disjoint data), except where
+    both fixed-lag estimates have seen both ends of the gap: they then rest on the same data and
+    the correlation is 1. Times ``correlation_scale``. (``q_f``, ``q_b``: unused, kept for the
+    GNSS-only case where both definitions coincide.)
+    """
+    del q_f, q_b
+    plain_f, plain_b = outage_clocks(t_s, fw.aiding_t_s, o.max_gap_s)
+    seen_f, seen_b = outage_clocks(t_s, fw.aiding_t_s, o.max_gap_s, seen_forward_s=fw.seen_t_s,
+                                   seen_backward_s=bw.seen_t_s)
+    both = (seen_f != plain_f) & (seen_b != plain_b)
+    rho = np.where(both, 1.0, quality(seen_f, o) * quality(seen_b, o))
+    return np.clip(o.correlation_scale * rho, 0.0, 1.0)
+
+
+def _fuse_joint(fw: PassResult, bw: PassResult, rho: FloatArray, w_out: FloatArray, o: FusionOptions,
+                options: str) -> Trajectory:
+    """Joint-state information fusion (``Weighting.JOINT``), same outputs as :func:`fuse_passes`."""
+    Rf, Rb = fw.enu_R_body, bw.enu_R_body
+    RfT = np.swapaxes(Rf, 1, 2)
+    D = RfT @ Rb  # backward body axes -> forward body axes
+    delta = np.concatenate([Rotation.from_matrix(D).as_rotvec(), np.einsum("nij,nj->ni", RfT, bw.enu_p - fw.enu_p),
+                            bw.enu_v - fw.enu_v], axis=1)
+    T = np.zeros((len(D), 9, 9))
+    T[:, :3, :3], T[:, 3:6, 3:6], T[:, 6:, 6:] = D, D, np.eye(3)
+    Cb = T @ bw.cov_state @ np.swapaxes(T, 1, 2)
+    xi, C = fuse_gaussian(np.zeros_like(delta), fw.cov_state, delta, Cb, None, rho)
+    R = Rf @ Rotation.from_rotvec(xi[:, :3]).as_matrix()
+    p = fw.enu_p + np.einsum("nij,nj->ni", Rf, xi[:, 3:6])
+    v = fw.enu_v + xi[:, 6:]
+    Cp = np.einsum("nij,njk,nlk->nil", Rf, C[:, 3:6, 3:6], Rf)
+    base = fuse_passes(fw, bw, FusionOptions(weighting=Weighting.OUTAGE, decay_time_s=o.decay_time_s,
+                                             decay_power=o.decay_power, max_gap_s=o.max_gap_s,
+                                             correlation_scale=o.correlation_scale), options=options)
+    extra = dict(base.extra)
+    Wf = np.linalg.inv(np.linalg.inv(fw.cov_state) + np.linalg.inv(Cb)) @ np.linalg.inv(fw.cov_state)
+    extra["w_forward"] = np.einsum("nii->n", Wf[:, 3:6, 3:6]) / 3.0
+    meta = dict(base.meta)
+    meta["fusion"] = meta["fusion"].replace("weighting=outage", "weighting=joint")
+    del w_out
+    return Trajectory(t_s=fw.t_s, enu_p=p, enu_v=v, rpy=matrix2rpy(R), origin=fw.origin, sigma_p=_sig(Cp),
+                      sigma_v=_sig(C[:, 6:, 6:]), sigma_att=_sig(C[:, :3, :3]), extra=extra, meta=meta)
 
 
 def _info_weight(C_f: FloatArray, C_b: FloatArray) -> FloatArray:

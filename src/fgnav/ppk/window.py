@@ -412,7 +412,8 @@ def run_pass(flight: Flight, rig: Rig, options: WindowOptions | None = None, *, 
     logger.info("%s pass: %d keyframes, %d steps, %d LM iterations (%.2f s)", diag["direction"], K, n_steps,
                 iters, timings["total"])
     return res.result(pb.t_nodes, backward=backward, origin=pb.meas.origin,
-                      gnss_t_s=g.t_s if g is not None else np.zeros(0), timings=timings, diagnostics=diag,
+                      gnss_t_s=g.t_s if g is not None else np.zeros(0), aiding_t_s=pb.meas.aiding_times(),
+                      timings=timings, diagnostics=diag,
                       notes=tuple(pb.meas.notes) + tuple(pb.align.notes))
 
 
@@ -426,6 +427,7 @@ class _Recorder:
         self.bias = np.full((K, 6), np.nan)
         self.cov_pose = np.full((K, 6, 6), np.nan)
         self.cov_v = np.full((K, 3, 3), np.nan)
+        self.cov_state = np.full((K, 9, 9), np.nan)
         self.fP = np.full((K, 3), np.nan)
         self.fV = np.full((K, 3), np.nan)
         self.fR = np.full((K, 3, 3), np.nan)
@@ -445,7 +447,13 @@ class _Recorder:
             P[i] = pose.translation()
             R[i] = pose.rotation().matrix()
             V_[i] = values.atVector(V(i))
-            if marg is not None:
+            if marg is not None and lagged:
+                kv = gtsam.KeyVector()
+                kv.append(X(i))
+                kv.append(V(i))
+                J = marg.jointMarginalCovariance(kv).fullMatrix()  # [rot, trans (body), vel (ENU)]
+                self.cov_state[i], cp[i], cv[i] = J, J[:6, :6], J[6:, 6:]
+            elif marg is not None:
                 cp[i] = marg.marginalCovariance(X(i))
                 cv[i] = marg.marginalCovariance(V(i))
             if lagged:
@@ -455,7 +463,8 @@ class _Recorder:
 
     def result(self, t_nodes: FloatArray, **kw: Any) -> PassResult:
         return PassResult(t_s=t_nodes, enu_p=self.P, enu_v=self.V, enu_R_body=self.R, bias=self.bias,
-                          cov_pose=self.cov_pose, cov_v=self.cov_v, filtered_enu_p=self.fP, filtered_enu_v=self.fV,
+                          cov_pose=self.cov_pose, cov_v=self.cov_v, cov_state=self.cov_state,
+                          filtered_enu_p=self.fP, filtered_enu_v=self.fV,
                           filtered_enu_R_body=self.fR, filtered_cov_pose=self.f_cov_pose,
                           filtered_cov_v=self.f_cov_v, aiding_used=self.used, aiding_rejected=self.rejected,
                           seen_t_s=self.seen, **kw)
