@@ -134,3 +134,18 @@ def test_combined_short_flight_with_outage_against_truth(outage_flight: Simulate
     for col in ("sep_e", "sep_vn", "sep_att_z", "aiding_used_fwd", "aiding_rejected_bwd", "w_forward"):
         assert col in traj.extra and np.isfinite(traj.extra[col]).all()
     assert (traj.extra["aiding_used_fwd"] > 0).mean() > 0.9
+
+
+@pytest.mark.slow
+def test_combined_paper_flight_targets() -> None:
+    """Issue 3 targets on the documented paper flight (600 s, seed 2024)."""
+    sim = simulate_paper_flight(PaperScenario())
+    traj = solve_window(sim.flight, sim.rig, "combined").trajectory
+    e = _errors(traj, sim)
+    tt = sim.truth
+    ev = traj.enu_v - np.column_stack([np.interp(traj.t_s, tt.t_s, tt.enu_v[:, i]) for i in range(3)])
+    assert np.all(np.abs(e).mean(axis=0) <= 0.2)
+    assert np.all(np.abs(ev).mean(axis=0) <= 0.06)
+    assert traj.sigma_p is not None
+    inside = (np.abs(e) < 2 * traj.sigma_p).mean(axis=0)
+    assert np.all((inside >= 0.9) & (inside <= 0.99))
