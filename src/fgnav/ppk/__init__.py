@@ -21,7 +21,8 @@ def solve(flight: Flight, rig: Rig, *, method: Method | str = Method.BATCH, opti
         rig: the sensor rig.
         method: ``ekf``, ``batch``, ``forward``, ``backward`` or ``combined``.
         options: the method's options dataclass (:class:`fgnav.ppk.batch.BatchOptions`,
-            :class:`fgnav.ppk.ekf.EkfOptions` ...); None for defaults.
+            :class:`fgnav.ppk.ekf.EkfOptions`, :class:`fgnav.ppk.window.WindowOptions` for
+            ``forward``/``backward``/``combined`` ...); None for defaults.
 
     Returns:
         The solution (trajectory with 1-sigma, timings, diagnostics).
