@@ -5,14 +5,17 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from fgnav import ppk
+from fgnav.io.flight import Flight
 from fgnav.io.trajectory import Trajectory
 from fgnav.ppk.batch import BatchOptions, assign_nodes, node_times, solve_batch
 from fgnav.ppk.imu import prepare_imu
 from fgnav.ppk.measurements import collect
 from fgnav.ppk.window import WindowOptions, solve_window
+from fgnav.rig import AxisIntrinsics, Rig
 from fgnav.sim.paper import PaperScenario, SimulatedFlight, simulate_paper_flight
 
 OUTAGE = (85.0, 30.0)  # inside the first turn (82-112 s)
@@ -81,6 +84,51 @@ def test_backward_pass_against_truth_and_forward(gnss_only: SimulatedFlight) -> 
     n = 10
     assert np.abs(e_b[-n:]).mean() < 3 * np.abs(e_f[:n]).mean() + 3 * sig[-n:].mean()
     assert np.abs(e_b).mean() < 2 * np.abs(e_f).mean()
+
+
+def _reversed(sim: SimulatedFlight) -> tuple[Flight, Rig, Flight, Rig, float]:
+    """The flight in calibrated form, and the same flight played backwards in time.
+
+    Reversed, the vehicle flies tail first, so the reversed body frame is turned 180 deg about z
+    (gyro and accelerometer x, y negated, as the lever arm) and it flies forwards again. Gyros
+    change sign under time reversal; Earth rate does not, so both rigs ignore it (it is not in
+    the data of an Earth-rate-free world either: the comparison is between the two runs).
+    """
+    rig = dataclasses.replace(sim.rig, imu=dataclasses.replace(
+        sim.rig.imu, accel=AxisIntrinsics(), gyro=AxisIntrinsics(), earth_rotation=False))
+    imu = prepare_imu(sim.flight, sim.rig, rotation_compensation=False)
+    t = imu.t_s
+    T = float(t[-1] + t[0])
+    cols = ["ax", "ay", "az", "wx", "wy", "wz"]
+    orig = Flight(imu=pd.DataFrame(np.column_stack([t, imu.accel_body, imu.gyro_body]), columns=["t", *cols]),
+                  gnss=sim.flight.gnss, laser=None, radar=None, meta={})
+    flip = np.array([-1.0, -1.0, 1.0])
+    # sample k covers (t[k-1], t[k]]; reversed it covers (T - t[k], T - t[k-1]]
+    data = np.column_stack([T - t[:-1][::-1], imu.accel_body[1:][::-1] * flip, -imu.gyro_body[1:][::-1] * flip])
+    g = sim.flight.gnss.iloc[::-1].reset_index(drop=True).copy()
+    g["t"] = T - g["t"]
+    g[["ve", "vn", "vu"]] = -g[["ve", "vn", "vu"]]
+    rev = Flight(imu=pd.DataFrame(data, columns=["t", *cols]), gnss=g, laser=None, radar=None, meta={})
+    rig_rev = dataclasses.replace(rig, gnss=dataclasses.replace(
+        rig.gnss, lever_arm=tuple(np.array(rig.gnss.lever_arm) * flip)))
+    return orig, rig, rev, rig_rev, T
+
+
+def test_backward_pass_is_the_forward_pass_of_the_time_reversed_flight(gnss_only: SimulatedFlight) -> None:
+    orig, rig, rev, rig_rev, T = _reversed(gnss_only)
+    opts = WindowOptions(window_nodes=20, step_nodes=10)
+    bwd = solve_window(orig, rig, "backward", opts).trajectory
+    fwd_rev = solve_window(rev, rig_rev, "forward", opts).trajectory
+    p_rev = np.column_stack([np.interp(T - bwd.t_s, fwd_rev.t_s, fwd_rev.enu_p[:, i]) for i in range(3)])
+    assert bwd.sigma_p is not None
+    d = np.abs(bwd.enu_p - p_rev)
+    # same data, same factors: only the linearization/marginalization order differs
+    assert (d < bwd.sigma_p).mean() > 0.98
+    assert d.mean() < 0.1 * bwd.sigma_p.mean()
+    # and both are right
+    tt = gnss_only.truth
+    ref = np.column_stack([np.interp(bwd.t_s, tt.t_s, tt.enu_p[:, i]) for i in range(3)])
+    assert (np.abs(p_rev - ref) < 3 * bwd.sigma_p).mean() > 0.95
 
 
 def test_node_association_vs_insertion(outage_flight: SimulatedFlight) -> None:

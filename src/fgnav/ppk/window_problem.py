@@ -50,9 +50,10 @@ class WindowOptions:
         parallel: run the two directions of ``combined`` in two processes.
         filtered_covariance: also compute the covariance of the filtered estimates (costs
             about 20 % more time; the fusion does not need them).
-        end_align_span_s: IMU span levelled for the backward pass's alignment [s].
-        moving_level_sigma: lower bound of the end roll/pitch prior 1-sigma when the flight
-            does not end at rest (levelling in flight assumes no acceleration) [rad].
+        end_align_span_s: IMU span levelled for a pass's alignment when the flight does not
+            start (forward) or end (backward) at rest [s].
+        moving_level_sigma: lower bound of the roll/pitch prior 1-sigma in that case
+            (levelling in flight assumes no acceleration) [rad].
     """
 
     window_nodes: int = 40
@@ -72,24 +73,28 @@ class WindowOptions:
 
 def _align(imu: ImuSamples, meas: Measurements, rig: Rig, env: NavEnvironment, opts: WindowOptions, *,
            backward: bool) -> Alignment:
-    """Coarse alignment at the start, or on the last ``end_align_span_s`` of IMU data at the end.
+    """Coarse alignment at the pass's first end (the start, or the end for the backward pass).
 
-    A flight rarely ends at rest, and smooth flight passes the still-segment test: levelling
-    over a long stretch of manoeuvring flight averages attitudes, so the backward pass levels on
-    the last seconds only (exact in steady flight, where the specific force is -g).
+    When GNSS shows the vehicle moving there, only ``end_align_span_s`` of IMU data at that end
+    are levelled: smooth flight passes the still-segment test, and levelling over a long stretch
+    of manoeuvring flight averages its attitudes (14 deg of pitch error seen on the paper
+    flight's end), while over a few seconds of steady flight the specific force is -g.
     """
-    if not backward:
-        return align_flight(imu, meas, rig, env, at_end=False)
-    m = imu.t_s >= imu.t_s[-1] - opts.end_align_span_s
-    tail = ImuSamples(t_s=imu.t_s[m], accel_body=imu.accel_body[m], gyro_body=imu.gyro_body[m])
-    return align_flight(tail, meas, rig, env, at_end=True)
+    if not _moving(meas, at_end=backward):
+        return align_flight(imu, meas, rig, env, at_end=backward)
+    span = opts.end_align_span_s
+    m = imu.t_s >= imu.t_s[-1] - span if backward else imu.t_s <= imu.t_s[0] + span
+    part = ImuSamples(t_s=imu.t_s[m], accel_body=imu.accel_body[m], gyro_body=imu.gyro_body[m])
+    return align_flight(part, meas, rig, env, at_end=backward)
 
 
-def _moving_at_end(meas: Measurements, speed: float = 0.3) -> bool:
+def _moving(meas: Measurements, *, at_end: bool, speed: float = 0.3) -> bool:
+    """Whether GNSS shows the vehicle moving faster than ``speed`` [m/s] at that end."""
     g = meas.gnss
-    if g is None or not len(g.t_s):
+    if g is None or len(g.t_s) < 2:
         return True
-    v = g.enu_v[-3:] if g.enu_v is not None else np.diff(g.enu_p[-3:], axis=0)
+    sel = slice(-3, None) if at_end else slice(0, 3)
+    v = g.enu_v[sel] if g.enu_v is not None else np.diff(g.enu_p[sel], axis=0)
     return bool(np.linalg.norm(v, axis=1).max() > speed)
 
 
@@ -165,7 +170,7 @@ class WindowProblem:
                             for i, pim in enumerate(self.pims)]
         k0 = len(t) - 1 if backward else 0
         sig_rot = np.maximum(np.asarray(align.sigma_rpy), 1e-3)
-        if backward and _moving_at_end(meas):
+        if _moving(meas, at_end=backward):
             sig_rot[:2] = np.maximum(sig_rot[:2], opts.moving_level_sigma)
         self.start_node = k0
         self.start_priors = [
