@@ -61,6 +61,10 @@ class BatchOptions:
         zupt: add zero-velocity updates at nodes inside still segments of the IMU record
             (detected by :func:`fgnav.calib.align.find_still_segments`, 0.5 s margins).
         zupt_sigma: their 1-sigma [m/s].
+        gnss_error_states: model the rig's correlated GNSS error as Gauss-Markov states (one per
+            epoch); False: treat it as white with the averaging-rule sigma
+            (:func:`fgnav.ppk.measurements.correlated_inflation`), as the EKF and the sliding
+            windows do.
         estimate_lever_arm: estimate the GNSS lever arm as a variable ``L(0)`` (prior: the rig's
             value with ``lever_arm_prior_sigma`` [m] per axis); see :mod:`fgnav.ppk.lever_arm`.
         marginals: compute per-node sigmas.
@@ -75,6 +79,7 @@ class BatchOptions:
     zupt_sigma: float = 0.01
     estimate_lever_arm: bool = False
     lever_arm_prior_sigma: float = 1.0
+    gnss_error_states: bool = True
     lm: LmParams = field(default_factory=LmParams)
     second_stage: bool = True
     gnss_outlier_sigma: float = 4.0
@@ -164,7 +169,7 @@ def build_aiding(base: gtsam.NonlinearFactorGraph, meas: Measurements, rig: Rig,
                  imu: ImuSamples, R_nodes: FloatArray, env: NavEnvironment,
                  gnss_scale: FloatArray | None = None, gnss_vel_scale: FloatArray | None = None,
                  range_on: np.ndarray | None = None, angle_on: np.ndarray | None = None,
-                 l_key: int | None = None) -> AidingProblem:
+                 l_key: int | None = None, gnss_error_states: bool = True) -> AidingProblem:
     """Add the GNSS position factors to a copy of ``base`` and build the vectorized blocks.
 
     Args:
@@ -173,6 +178,7 @@ def build_aiding(base: gtsam.NonlinearFactorGraph, meas: Measurements, rig: Rig,
         range_on: (M,) station range factors kept (second stage), in :class:`StationRows` order.
         angle_on: (M,) station angle factors kept.
         l_key: key of the lever-arm variable when it is estimated.
+        gnss_error_states: Gauss-Markov states for a correlated GNSS error (else the inflation rule).
     """
     graph = gtsam.NonlinearFactorGraph(base)
     g = meas.gnss
@@ -184,7 +190,7 @@ def build_aiding(base: gtsam.NonlinearFactorGraph, meas: Measurements, rig: Rig,
         src = np.flatnonzero(ok)
         scale = np.ones(len(nodes)) if gnss_scale is None else gnss_scale
         g_keys = None
-        if g.correlated and g.sigma_correlated is not None and g.sigma_white is not None:
+        if gnss_error_states and g.correlated and g.sigma_correlated is not None and g.sigma_white is not None:
             g_keys = np.array([G(int(j)) for j in src], dtype=np.uint64)
             gm = GaussMarkovRows(g_keys=g_keys, t_s=g.t_s[src], sigma=g.sigma_correlated,
                                  tau_s=g.correlation_time_s)
@@ -319,7 +325,8 @@ def solve_batch(flight: Flight, rig: Rig, options: BatchOptions | None = None) -
         values.insert(l_key, np.array(rig.gnss.lever_arm, float))
         base.add(gtsam.PriorFactorPoint3(l_key, np.array(rig.gnss.lever_arm, float),
                                          noise_model(np.full(3, opts.lever_arm_prior_sigma))))
-    problem = build_aiding(base, meas, rig, t_nodes, node_of, imu, R_init, env, l_key=l_key)
+    problem = build_aiding(base, meas, rig, t_nodes, node_of, imu, R_init, env, l_key=l_key,
+                           gnss_error_states=opts.gnss_error_states)
     if problem.gnss_pos is not None and problem.gnss_pos.g_keys is not None:
         for k in problem.gnss_pos.g_keys:
             values.insert(int(k), np.zeros(3))
@@ -396,7 +403,7 @@ def second_stage(problem: AidingProblem, res1: LmResult, base: gtsam.NonlinearFa
         return problem, res1, diag
     l_key = problem.gnss_pos.l_key if problem.gnss_pos is not None else None
     problem = build_aiding(base, meas, rig, t_nodes, node_of, imu, R_init, env, gnss_scale, vel_scale, range_on,
-                           angle_on, l_key=l_key)
+                           angle_on, l_key=l_key, gnss_error_states=problem.gauss_markov is not None)
     res2 = optimize(problem.graph, v1, opts.lm, None, problem.blocks)
     diag["stage2_iterations"] = res2.iterations
     logger.info("batch stage 2: %d GNSS epochs down-weighted, %d ranges and %d angle pairs removed",
