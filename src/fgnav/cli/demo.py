@@ -15,7 +15,7 @@ import click
               help="Folder for the flight, rig, truth and trajectories (default: a temporary folder).")
 @click.option("--seed", type=int, default=2024, show_default=True, help="Simulation seed.")
 def demo(out: Path | None, seed: int) -> None:
-    """Simulate the paper's flight, solve it with the EKF and the factor graph, print Table 4."""
+    """Simulate the paper's flight, solve it (EKF, batch and combined factor graphs), print Table 4."""
     from fgnav.demo import run_demo
     from fgnav.ppk.evaluate import format_table
 

@@ -10,7 +10,7 @@ import click
 
 from fgnav.ppk.solution import Method
 
-_DEFAULT = Method.BATCH
+_DEFAULT = Method.COMBINED
 
 
 @click.command()
@@ -39,4 +39,8 @@ def solve(flight: Path, rig_path: Path, method: str, output: Path, tum: bool, ov
     click.echo(f"{method}: {len(t)} epochs {t[0]:.2f}-{t[-1]:.2f} s in {sol.timings_s.get('total', 0.0):.2f} s "
                f"-> {output}")
     for k, v in sol.diagnostics.items():
+        if isinstance(v, dict):
+            v = {a: b for a, b in v.items() if isinstance(b, int | float | str | bool)}
+        elif not isinstance(v, int | float | str | bool):
+            continue
         click.echo(f"  {k}: {v}")

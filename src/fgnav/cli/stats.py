@@ -11,23 +11,36 @@ import click
 
 @click.command()
 @click.argument("trajectories", nargs=-1, required=True, type=click.Path(exists=True, dir_okay=False, path_type=Path))
-@click.option("--truth", type=click.Path(exists=True, dir_okay=False, path_type=Path), required=True,
-              help="Reference trajectory CSV (e.g. truth.csv of a simulation).")
+@click.option("--truth", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
+              help="Reference trajectory CSV (e.g. truth.csv of a simulation); without it only the "
+                   "forward-backward separation of combined solutions is reported.")
 @click.option("--paper/--no-paper", default=True, show_default=True, help="Append the paper's Table 4 rows.")
 @click.option("--markdown", type=click.Path(dir_okay=False, path_type=Path), help="Also write the table as Markdown.")
 @click.option("--csv", "csv_path", type=click.Path(dir_okay=False, path_type=Path), help="Also write it as CSV.")
-def stats(trajectories: tuple[Path, ...], truth: Path, paper: bool, markdown: Path | None,
+def stats(trajectories: tuple[Path, ...], truth: Path | None, paper: bool, markdown: Path | None,
           csv_path: Path | None) -> None:
-    """Max and mean absolute ENU position/velocity errors of TRAJECTORIES against --truth."""
+    """Errors of TRAJECTORIES against --truth (Table 4 layout) and forward-backward separations."""
+    from fgnav.errors import FgnavError
     from fgnav.io.atomic import atomic_write_text
     from fgnav.io.trajectory import read_trajectory
     from fgnav.ppk.evaluate import format_table, sigma_consistency, table4
+    from fgnav.ppk.fusion import SEPARATION_GROUPS, separation_statistics
 
-    ref = read_trajectory(truth)
     trajs = {}
     for p in trajectories:
         tr = read_trajectory(p)
         trajs[f"{p.stem} ({tr.meta.get('method', '?')})"] = tr
+    sep_cols = [c for cols in SEPARATION_GROUPS.values() for c in cols]
+    with_sep = {n: t for n, t in trajs.items() if all(c in t.extra for c in sep_cols)}
+    for name, tr in with_sep.items():
+        click.echo(f"forward-backward separation, {name}:")
+        click.echo(separation_statistics(tr).to_string(index=False, float_format=lambda v: f"{v:.4f}"))
+        click.echo("")
+    if truth is None:
+        if not with_sep:
+            raise FgnavError("nothing to report: give --truth, or a combined trajectory (with sep_* columns)")
+        return
+    ref = read_trajectory(truth)
     table = table4(trajs, ref, with_paper=paper)
     click.echo(format_table(table), nl=False)
     for name, tr in trajs.items():

@@ -13,7 +13,7 @@ from fgnav.rig import Rig
 __all__ = ["Method", "Solution", "solve"]
 
 
-def solve(flight: Flight, rig: Rig, *, method: Method | str = Method.BATCH, options: Any = None) -> Solution:
+def solve(flight: Flight, rig: Rig, *, method: Method | str = Method.COMBINED, options: Any = None) -> Solution:
     """Solve a flight.
 
     Args:
