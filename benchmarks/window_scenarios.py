@@ -142,8 +142,15 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=PaperScenario().seed)
     ap.add_argument("--window-nodes", type=int, default=WindowOptions().window_nodes)
     ap.add_argument("--step-nodes", type=int, default=WindowOptions().step_nodes)
+    ap.add_argument("--max-node-spacing-s", type=float, default=None,
+                    help="fill-keyframe spacing in aiding gaps (default: the solver's)")
     args = ap.parse_args()
     opts = WindowOptions(window_nodes=args.window_nodes, step_nodes=args.step_nodes)
+    if args.max_node_spacing_s is not None:
+        import dataclasses
+
+        opts = dataclasses.replace(opts, solver=dataclasses.replace(opts.solver,
+                                                                    max_node_spacing_s=args.max_node_spacing_s))
     print(f"window: {opts.window_nodes} keyframes, step {opts.step_nodes}; seed {args.seed}")
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     logging.getLogger("fgnav").setLevel(logging.WARNING)
