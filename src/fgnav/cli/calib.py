@@ -129,7 +129,7 @@ def imu(
     wizard: bool,
     yes: bool,
 ) -> None:
-    """Six-face IMU intrinsics (eq. 1-2) from LOG (flight folder or any log the importers read)."""
+    """Six-face IMU intrinsics (paper eq 1-2) from LOG (flight folder or any log the importers read)."""
     from fgnav.calib.imu_intrinsics import FaceOrientation, calibrate_six_face
     from fgnav.calib.report import face_residual_table, imu_tables
     from fgnav.calib.rig_update import apply_imu_intrinsics
@@ -298,7 +298,7 @@ def laser(
     trajectory: Path | None,
     yes: bool,
 ) -> None:
-    """Laser range (eq. 4-5) and angle calibration from REFERENCE.csv."""
+    """Laser range (paper eq 4-5) and angle calibration from REFERENCE.csv."""
     import pandas as pd
 
     from fgnav.calib.laser import calibrate_laser, read_laser_geometry, read_laser_reference
@@ -413,7 +413,7 @@ def radar(
     sigma_degree: int,
     yes: bool,
 ) -> None:
-    """Radar site, orientation, channel errors and eq. 6 sigmas from RADAR_LOG and a reference."""
+    """Radar site, orientation, channel errors and eq 6 sigmas from RADAR_LOG and a reference."""
     import math
 
     import numpy as np
