@@ -1,11 +1,12 @@
 # SPDX-License-Identifier: BSD-3-Clause
 # Copyright the fgnav developers
-"""MCAP files through the ``mcap`` library: ``ros1``, ``cdr`` (ROS 2) and ``json`` encodings.
+"""MCAP files through the ``mcap`` library: ``ros1``, ``cdr`` (ROS 2), ``json`` and ``protobuf``.
 
 The file is read in one streaming pass (:class:`mcap.stream_reader.StreamReader`), so files
 without a summary section, or truncated ones (``allow_partial``), are read too. Only the
 payloads of the chosen topics are kept; the other topics contribute their log times to the
-summary. Protobuf channels are listed but not decoded.
+summary. Protobuf channels are decoded from the ``FileDescriptorSet`` embedded in the file
+(:mod:`fgnav.io.protobuf_msgs`).
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from fgnav.errors import LogFormatError
+from fgnav.io import protobuf_msgs
 from fgnav.io.raw import (
     AccelUnit,
     GyroUnit,
@@ -83,6 +85,8 @@ def _decoder(encoding: str, schema: Any) -> Callable[[bytes], Any] | None:
         from mcap_ros2.decoder import DecoderFactory as Ros2Factory
 
         return Ros2Factory().decoder_for(encoding, schema)
+    if encoding == "protobuf":
+        return protobuf_msgs.decoder(schema)
     return None
 
 
@@ -189,13 +193,8 @@ def read_mcap(path: Path, opts: ImportOptions) -> RawLog:
         TopicInfo(c.topic, _type(c, schemas), np.asarray(stamps[cid], np.int64), roles.get(cid))
         for cid, c in channels.items()
     ]
-    profile = (
-        "ros2"
-        if any(c.message_encoding == "cdr" for c in channels.values())
-        else "ros1"
-        if any(c.message_encoding == "ros1" for c in channels.values())
-        else "json"
-    )
+    encodings = {c.message_encoding for c in channels.values()}
+    profile = next((p for e, p in _PROFILES if e in encodings), "json")
     return RawLog(
         path=str(path),
         format=f"mcap-{profile}",
@@ -206,6 +205,9 @@ def read_mcap(path: Path, opts: ImportOptions) -> RawLog:
         notes=["read with mcap (streaming); schemas from the file"],
     )
 
+
+_PROFILES = (("cdr", "ros2"), ("ros1", "ros1"), ("protobuf", "protobuf"))
+"""Message encoding -> the ``mcap-...`` format name, first match wins (else ``mcap-json``)."""
 
 _MSG_HEAD = struct.Struct("<HIQQ")
 _REC_HEAD = struct.Struct("<BQ")
@@ -268,16 +270,22 @@ def _roles(
     opts: ImportOptions,
 ) -> dict[int, Role]:
     cands = [
-        Candidate(
-            c.topic,
-            _type(c, schemas),
-            (counts or {}).get(cid, 1),
-            _schema_fields(schemas.get(c.schema_id)),
-        )
+        _candidate(c, schemas.get(c.schema_id), (counts or {}).get(cid, 1))
         for cid, c in channels.items()
     ]
     by_topic = assign_roles(cands, opts, path=str(path))
     return {cid: by_topic[c.topic] for cid, c in channels.items() if c.topic in by_topic}
+
+
+def _candidate(channel: Any, schema: Any, count: int) -> Candidate:
+    msgtype = norm_msgtype(schema.name) if schema is not None else "(no schema)"
+    if channel.message_encoding != "protobuf":
+        return Candidate(channel.topic, msgtype, count, _schema_fields(schema))
+    fields = None
+    if schema is not None and schema.encoding == "protobuf":
+        fields = protobuf_msgs.schema_fields(bytes(schema.data), schema.name)
+    role = protobuf_msgs.classify(msgtype, fields, channel.topic)
+    return Candidate(channel.topic, msgtype, count, tuple(fields or ()), role)
 
 
 def _decode(
@@ -301,7 +309,7 @@ def _decode(
     if dec is None:
         raise LogFormatError(
             f"{path}: topic {topic}: message encoding {enc!r} is not supported "
-            f"(supported: ros1, cdr, json)"
+            f"(supported: ros1, cdr, json, protobuf)"
         )
 
     def one(i: int, raw: bytes) -> Any:
@@ -313,14 +321,12 @@ def _decode(
                 f"({type(err).__name__}: {err})"
             ) from err
 
-    df = None
-    if role is Role.IMU and raws and enc in ("ros1", "cdr"):
-        df = imu_frame(raws, recv, one(0, raws[0]), cdr=enc == "cdr")
-    if df is None:
-        mapping = (
-            track_mapping(msgtype, topic, opts.tracks) if role in (Role.LASER, Role.RADAR) else None
-        )
-        df = rows_from_messages(
+    mapping = (
+        track_mapping(msgtype, topic, opts.tracks) if role in (Role.LASER, Role.RADAR) else None
+    )
+    notes: list[str] = []
+    if enc == "protobuf":
+        df, notes = protobuf_msgs.frame(
             role,
             msgtype,
             topic,
@@ -329,8 +335,22 @@ def _decode(
             path=str(path),
             mapping=mapping,
         )
-        if mapping is not None and mapping.station is not None:
-            df["station"] = mapping.station
+    else:
+        df = None
+        if role is Role.IMU and raws and enc in ("ros1", "cdr"):
+            df = imu_frame(raws, recv, one(0, raws[0]), cdr=enc == "cdr")
+        if df is None:
+            df = rows_from_messages(
+                role,
+                msgtype,
+                topic,
+                [one(i, r) for i, r in enumerate(raws)],
+                recv,
+                path=str(path),
+                mapping=mapping,
+            )
+    if mapping is not None and mapping.station is not None:
+        df["station"] = mapping.station
     return RawStream(
         role=role,
         source=topic,
@@ -338,4 +358,5 @@ def _decode(
         data=df,
         accel_unit=AccelUnit.AUTO,  # as for bags: g detected and converted, gyro kept rad/s
         gyro_unit=GyroUnit.RADPS,
+        notes=notes,
     )

@@ -17,12 +17,17 @@ logger = logging.getLogger(__name__)
 
 @dataclass(frozen=True)
 class Candidate:
-    """A topic as listed in the log's index: name, type, message count and top-level fields."""
+    """A topic as listed in the log's index: name, type, message count and top-level fields.
+
+    ``role`` is set when the reader already knows the topic's role from its schema (protobuf
+    MCAP channels); otherwise the role comes from :func:`fgnav.io.rosmsg.classify`.
+    """
 
     topic: str
     msgtype: str
     count: int
     fields: tuple[str, ...] = ()
+    role: Role | None = None
 
 
 def _score(c: Candidate) -> tuple[int, int]:
@@ -53,7 +58,7 @@ def assign_roles(cands: Sequence[Candidate], opts: ImportOptions, *, path: str) 
     for c in cands:
         if c.topic in out:
             continue
-        cls = classify(c.msgtype, c.topic, c.fields)
+        cls = c.role if c.role is not None else classify(c.msgtype, c.topic, c.fields)
         if cls is not None and cls not in taken and c.count > 0:
             by_role.setdefault(cls, []).append(c)
     for role, cs in by_role.items():
