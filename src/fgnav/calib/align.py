@@ -74,7 +74,11 @@ def still_thresholds(rate_hz: float, accel_noise_density: float, gyro_noise_dens
 def find_still_segments(t_s: FloatArray, accel: Array3, gyro: Array3, *, window_s: float = 1.0,
                         accel_std_max: float = 0.6, gyro_std_max: float = 0.02, min_duration_s: float = 5.0
                         ) -> list[tuple[int, int]]:
-    """Index ranges ``[i0, i1)`` where the IMU is still (moving-window spread below thresholds).
+    """Index ranges ``[i0, i1)`` where the IMU is still.
+
+    Delegates to :func:`fgnav.calib.statics.detect_static_segments` (the detector the six-face
+    calibration uses) with absolute thresholds: the limits here are on the norm of the per-axis
+    moving standard deviations, so each axis gets ``limit / sqrt(3)``.
 
     Args:
         t_s: (N,) stamps [s].
@@ -85,36 +89,16 @@ def find_still_segments(t_s: FloatArray, accel: Array3, gyro: Array3, *, window_
         gyro_std_max: likewise for the gyro [rad/s].
         min_duration_s: shortest segment kept [s].
     """
-    n = len(t_s)
-    if n < 3:
-        return []
-    dt = float(np.median(np.diff(t_s)))
-    w = max(3, int(round(window_s / dt)))
-    if w >= n:
-        w = n
+    from fgnav.calib.statics import StaticDetectionConfig, detect_static_segments
 
-    def mstd(x: Array3) -> FloatArray:
-        c1 = np.cumsum(np.vstack([np.zeros((1, 3)), x]), axis=0)
-        c2 = np.cumsum(np.vstack([np.zeros((1, 3)), x * x]), axis=0)
-        m = (c1[w:] - c1[:-w]) / w
-        v = np.maximum((c2[w:] - c2[:-w]) / w - m * m, 0)
-        return np.sqrt(v.sum(axis=1))
-
-    still_w = (mstd(accel) < accel_std_max) & (mstd(gyro) < gyro_std_max)
-    # a sample is still if a still window covers it
-    still = np.zeros(n, bool)
-    idx = np.flatnonzero(still_w)
-    if len(idx):
-        cover = np.zeros(n + 1, int)
-        np.add.at(cover, idx, 1)
-        np.add.at(cover, idx + w, -1)
-        still = np.cumsum(cover)[:n] > 0
-    segs = []
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], still.astype(int), [0]])))
-    for a, b in zip(edges[::2], edges[1::2], strict=True):
-        if t_s[b - 1] - t_s[a] >= min_duration_s:
-            segs.append((int(a), int(b)))
-    return segs
+    cfg = StaticDetectionConfig(window_s=window_s, min_duration_s=min_duration_s, margin_s=0.0,
+                                accel_std_threshold=accel_std_max / math.sqrt(3.0),
+                                gyro_std_threshold=gyro_std_max / math.sqrt(3.0))
+    try:
+        segs = detect_static_segments(t_s, accel, gyro, config=cfg)
+    except CalibrationError:
+        return []  # shorter than one window: nothing is still
+    return [(s.i_start, s.i_stop) for s in segs]
 
 
 def propagate_attitude(t_s: FloatArray, gyro: Array3, t_from: float, t_to: float, R0: Mat3, w_ie: Vec3) -> Mat3:
