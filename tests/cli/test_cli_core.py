@@ -69,3 +69,20 @@ def test_rig_template_and_check(tmp_path: Path) -> None:
     r = runner.invoke(cli, ["rig", "check", str(p)])
     assert r.exit_code == 0 and "laser1 (laser)" in r.output
     assert runner.invoke(cli, ["rig", "template", "-o", str(p)]).exit_code == 2  # exists
+
+
+@pytest.mark.parametrize("method", ["batch", "combined", "ekf"])
+def test_streams_on_different_time_bases_is_one_line(simdir: Path, tmp_path: Path, method: str) -> None:
+    import pandas as pd
+
+    fl = tmp_path / "f"
+    fl.mkdir()
+    pd.read_csv(simdir / "flight" / "imu.csv").head(3000).to_csv(fl / "imu.csv", index=False)
+    g = pd.read_csv(simdir / "flight" / "gnss.csv")
+    g["t"] += 5000.0  # GNSS on another clock
+    g.to_csv(fl / "gnss.csv", index=False)
+    r = CliRunner().invoke(cli, ["solve", str(fl), "--rig", str(simdir / "rig.yaml"), "-o", str(tmp_path / "t.csv"),
+                                 "--method", method])
+    assert r.exit_code == 2, r.output
+    assert r.output.startswith("fgnav: error:") and r.output.strip().count("\n") == 0
+    assert not (tmp_path / "t.csv").exists()

@@ -127,6 +127,15 @@ def node_times(meas: Measurements, imu: ImuSamples, opts: BatchOptions) -> Float
     return np.unique(np.concatenate([nodes, *fills])) if fills else nodes
 
 
+def check_overlap(meas: Measurements, imu: ImuSamples) -> None:
+    """Raise :class:`SolverError` unless some aiding measurement falls inside the IMU record."""
+    t_aid = meas.aiding_times()
+    if not ((t_aid >= imu.t_s[0]) & (t_aid <= imu.t_s[-1])).any():
+        span = f"{t_aid[0]:.3f}-{t_aid[-1]:.3f} s" if len(t_aid) else "none"
+        raise SolverError(f"no aiding measurement inside the IMU record ({imu.t_s[0]:.3f}-{imu.t_s[-1]:.3f} s; "
+                          f"aiding: {span}): do the streams share one time base (rig time offsets)?")
+
+
 def nearest_node(t_nodes: FloatArray, t: FloatArray) -> np.ndarray:
     """Index of the node nearest to each time."""
     j = np.clip(np.searchsorted(t_nodes, t), 1, len(t_nodes) - 1)
@@ -285,6 +294,7 @@ def solve_batch(flight: Flight, rig: Rig, options: BatchOptions | None = None) -
     timings["load"] = time.perf_counter() - t0
 
     t1 = time.perf_counter()
+    check_overlap(meas, imu)
     t_nodes = node_times(meas, imu, opts)
     if len(t_nodes) < 2:
         raise SolverError("fewer than two nodes: the flight has no usable aiding measurements")

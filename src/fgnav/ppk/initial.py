@@ -17,6 +17,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from fgnav._typing import Array3, FloatArray, Mat3
+from fgnav.errors import SolverError
 from fgnav.ppk.measurements import Measurements
 
 
@@ -66,7 +67,7 @@ def initial_states(t_nodes: FloatArray, pims: list[gtsam.PreintegratedCombinedMe
             P[ok, i] = np.interp(t_nodes[ok], ts, ps[:, i])
         have |= ok
     if not have.any():
-        raise ValueError("no position fix near any node")
+        raise SolverError("no position fix (GNSS or station) near any node: cannot initialize the states")
     V = np.gradient(P, t_nodes, axis=0) if len(t_nodes) > 1 else np.zeros_like(P)
     # smooth the differenced velocity over about 1 s
     k = max(1, int(round(1.0 / max(float(np.median(np.diff(t_nodes))), 1e-3))))

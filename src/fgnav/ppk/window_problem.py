@@ -18,7 +18,15 @@ import numpy as np
 from fgnav.calib.align import Alignment, propagate_attitude
 from fgnav.errors import SolverError
 from fgnav.io.flight import Flight
-from fgnav.ppk.batch import BatchOptions, align_flight, assign_nodes, build_aiding, node_times, still_nodes
+from fgnav.ppk.batch import (
+    BatchOptions,
+    align_flight,
+    assign_nodes,
+    build_aiding,
+    check_overlap,
+    node_times,
+    still_nodes,
+)
 from fgnav.ppk.factors import gnss as gnss_factors
 from fgnav.ppk.factors.noise import noise_model
 from fgnav.ppk.factors.vectorized import GnssVelocityRows, StationRows
@@ -127,6 +135,7 @@ class WindowProblem:
         t0 = time.perf_counter()
         self.imu = imu = prepare_imu(flight, rig)
         self.meas = meas = collect(flight, rig)
+        check_overlap(meas, imu)
         self.rig = rig
         self.env = env = NavEnvironment.at(meas.origin, earth_rotation=rig.imu.earth_rotation)
         self.t_nodes = t = node_times(meas, imu, so)
