@@ -214,8 +214,8 @@ def coarse_alignment(t_s: FloatArray, accel_body: Array3, gyro_body: Array3, gns
     R_level = rpy2matrix(roll, pitch, 0.0)
 
     if gnss_t_s is None or gnss_enu_v is None or len(gnss_t_s) == 0:
-        raise CalibrationError("alignment: no GNSS inside the IMU record to find the heading (it comes from "
-                               "the GNSS course once the vehicle moves)")
+        raise CalibrationError("alignment: the heading comes from the GNSS course once the vehicle moves, and "
+                               "the flight has no usable GNSS velocity (velocity columns, or >= 3 fixes)")
     sp = np.hypot(gnss_enu_v[:, 0], gnss_enu_v[:, 1])
     moving = np.flatnonzero(sp > min_speed)
     if not len(moving):
