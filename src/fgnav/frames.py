@@ -158,3 +158,51 @@ def skew(v: Vec3) -> Mat3:
 def wrap_angle(a: FloatArray) -> FloatArray:
     """Wrap angles [rad] to [-pi, pi)."""
     return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def skew_rows(v: Array3) -> FloatArray:
+    """(N, 3) vectors to (N, 3, 3) cross-product matrices (vectorized :func:`skew`)."""
+    v = np.asarray(v, float)
+    out = np.zeros((len(v), 3, 3))
+    out[:, 0, 1], out[:, 0, 2] = -v[:, 2], v[:, 1]
+    out[:, 1, 0], out[:, 1, 2] = v[:, 2], -v[:, 0]
+    out[:, 2, 0], out[:, 2, 1] = -v[:, 1], v[:, 0]
+    return out
+
+def exp_so3(phi: Array3) -> FloatArray:
+    """Rodrigues' formula, vectorized: (N, 3) rotation vectors [rad] to (N, 3, 3) matrices.
+
+    ``Exp(phi) = (1 - b th^2) I + a [phi]x + b phi phi^T`` with ``a = sin(th)/th`` and
+    ``b = (1 - cos(th))/th^2`` (Taylor series below 0.05 rad, exact to 1e-14).
+    """
+    th2 = np.einsum("ni,ni->n", phi, phi)
+    if th2.max(initial=0.0) < 2.5e-3:
+        a = 1.0 - th2 / 6.0 * (1.0 - th2 / 20.0)
+        b = 0.5 - th2 / 24.0 * (1.0 - th2 / 30.0)
+    else:
+        th = np.sqrt(th2)
+        safe = np.where(th < 1e-6, 1.0, th)
+        a = np.where(th < 1e-6, 1.0 - th2 / 6.0, np.sin(safe) / safe)
+        b = np.where(th < 1e-6, 0.5 - th2 / 24.0, (1.0 - np.cos(safe)) / (safe * safe))
+    out: FloatArray = (b[:, None, None] * phi[:, :, None]) * phi[:, None, :]
+    d = 1.0 - b * th2
+    ax, ay, az = a * phi[:, 0], a * phi[:, 1], a * phi[:, 2]
+    out[:, 0, 0] += d
+    out[:, 1, 1] += d
+    out[:, 2, 2] += d
+    out[:, 0, 1] -= az
+    out[:, 1, 0] += az
+    out[:, 0, 2] += ay
+    out[:, 2, 0] -= ay
+    out[:, 1, 2] -= ax
+    out[:, 2, 1] += ax
+    return out
+
+def prefix_products(M: FloatArray) -> FloatArray:
+    """(N, 3, 3) running products ``M_0 M_1 ... M_j`` (Hillis-Steele scan, log2(N) steps)."""
+    C = M.copy()
+    shift = 1
+    while shift < len(C):
+        C[shift:] = C[:-shift] @ C[shift:]
+        shift *= 2
+    return C

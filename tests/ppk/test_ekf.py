@@ -24,7 +24,6 @@ from fgnav.ppk.strapdown import (
     Increment,
     NavState,
     Pieces,
-    carry_attitude,
     error_transition,
     propagate,
 )
@@ -139,19 +138,28 @@ def test_mechanization_follows_noiseless_truth() -> None:
     assert np.linalg.norm(Rotation.from_matrix(tr.enu_R_body[k1].T @ x.enu_R_body).as_rotvec()) < 1e-8
 
 
-def test_carry_attitude_matches_alignment_propagation(
+def test_vectorized_attitude_carry_matches_a_per_sample_loop(
     noisy: tuple[SimulatedFlight, Solution],
 ) -> None:
+    """``propagate_attitude`` (one product, exact Earth-rate split) against the plain strapdown loop."""
     sim, _ = noisy
     imu = prepare_imu(sim.flight, sim.rig, rotation_compensation=False)
     env = NavEnvironment.at(sim.rig.origin)
     R0 = sim.truth.enu_R_body[3000]
+    t = imu.t_s
     for t_from, t_to in ((30.0, 45.5), (45.5, 30.0)):
-        a = carry_attitude(imu.t_s, imu.gyro_body, t_from, t_to, R0, env.omega_ie_enu)
-        b = propagate_attitude(imu.t_s, imu.gyro_body, t_from, t_to, R0, env.omega_ie_enu)
-        # the two differ only in how the Earth rate is applied: far below 0.1 % of its rotation
+        i0, i1 = np.searchsorted(t, [t_from, t_to])
+        R = R0.copy()
+        step = 1 if i1 > i0 else -1
+        for k in range(i0 + 1, i1 + 1) if step > 0 else range(i0, i1, -1):
+            w = imu.gyro_body[k] - R.T @ env.omega_ie_enu  # body rate w.r.t. ENU at the current attitude
+            R = R @ Rotation.from_rotvec(step * w * (t[k] - t[k - 1])).as_matrix()
+        a = propagate_attitude(t, imu.gyro_body, t_from, t_to, R0, env.omega_ie_enu)
+        # the loop applies the Earth rate to first order per sample: far below 0.1 % of its turn
         earth_turn = np.linalg.norm(env.omega_ie_enu) * abs(t_to - t_from)
-        assert np.linalg.norm(Rotation.from_matrix(a.T @ b).as_rotvec()) < 1e-3 * earth_turn
+        assert np.linalg.norm(Rotation.from_matrix(a.T @ R).as_rotvec()) < 1e-3 * earth_turn
+        # and the carry really turned the attitude (not an identity)
+        assert np.linalg.norm(Rotation.from_matrix(R0.T @ a).as_rotvec()) > 1e-3
 
 
 # ---------------------------------------------------------------- the filter on simulated flights

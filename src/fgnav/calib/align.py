@@ -26,7 +26,7 @@ from scipy.spatial.transform import Rotation
 
 from fgnav._typing import Array3, FloatArray, Mat3, Vec3
 from fgnav.errors import CalibrationError
-from fgnav.frames import matrix2rpy, rpy2matrix, wrap_angle
+from fgnav.frames import exp_so3, matrix2rpy, prefix_products, rpy2matrix, wrap_angle
 
 logger = logging.getLogger(__name__)
 
@@ -142,19 +142,21 @@ def rest_segments(t_s: FloatArray, accel: Array3, gyro: Array3, gnss_t_s: FloatA
 
 
 def _propagate(t_s: FloatArray, gyro: Array3, i_from: int, i_to: int, R0: Mat3, w_ie: Vec3) -> Mat3:
-    """Carry ``R0`` at sample ``i_from`` to sample ``i_to`` with the gyros (either direction)."""
-    R = R0.copy()
-    if i_to >= i_from:
-        for k in range(i_from + 1, i_to + 1):
-            dt = t_s[k] - t_s[k - 1]
-            w = gyro[k] - R.T @ w_ie
-            R = R @ Rotation.from_rotvec(w * dt).as_matrix()
-    else:
-        for k in range(i_from, i_to, -1):
-            dt = t_s[k] - t_s[k - 1]
-            w = gyro[k] - R.T @ w_ie
-            R = R @ Rotation.from_rotvec(-w * dt).as_matrix()
-    return R
+    """Carry ``R0`` at sample ``i_from`` to sample ``i_to`` with the gyros (either direction).
+
+    ``dR/dt = R [w_ib]x - [w_ie]x R`` separates exactly into a body-side product of the gyro
+    increments and a nav-side Earth rotation: ``R_to = Exp(-w_ie T) R_from C`` (forward) with
+    ``C = Exp(w_1 dt_1) ... Exp(w_n dt_n)``, computed as one vectorized product.
+    """
+    lo, hi = sorted((i_from, i_to))
+    if hi == lo:
+        return np.array(R0, float)
+    dt = t_s[lo + 1:hi + 1] - t_s[lo:hi]
+    C = prefix_products(exp_so3(gyro[lo + 1:hi + 1] * dt[:, None]))[-1]
+    E = Rotation.from_rotvec(-float(dt.sum()) * np.asarray(w_ie, float)).as_matrix()
+    if i_to > i_from:
+        return E @ R0 @ C
+    return E.T @ R0 @ C.T
 
 
 def coarse_alignment(t_s: FloatArray, accel_body: Array3, gyro_body: Array3, gnss_t_s: FloatArray | None,

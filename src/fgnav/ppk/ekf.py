@@ -26,6 +26,7 @@ from fgnav.errors import SolverError
 from fgnav.frames import matrix2rpy
 from fgnav.io.flight import Flight
 from fgnav.io.trajectory import Trajectory
+from fgnav.calib.align import propagate_attitude
 from fgnav.ppk.batch import align_flight, still_nodes
 from fgnav.ppk.ekf_update import Block, GatedFilter, StreamGate, gnss_epoch_sigma, station_update
 from fgnav.ppk.imu import ImuSamples, NavEnvironment, pieces, prepare_imu
@@ -40,7 +41,6 @@ from fgnav.ppk.strapdown import (
     ImuNoise,
     NavState,
     Pieces,
-    carry_attitude,
     error_transition,
     propagate,
 )
@@ -113,7 +113,7 @@ def _initial(
         raise SolverError("ekf: no GNSS fix inside the IMU record")
     t0 = float(g.t_s[j0])
     align = align_flight(imu, meas, rig, env, at_end=False)
-    R0 = carry_attitude(imu.t_s, imu.gyro_body, align.t_s, t0, align.enu_R_body, env.omega_ie_enu)
+    R0 = propagate_attitude(imu.t_s, imu.gyro_body, align.t_s, t0, align.enu_R_body, env.omega_ie_enu)
     lever = np.array(rig.gnss.lever_arm, float)
     p0 = g.enu_p[j0] - R0 @ lever
     sig_v = np.full(3, opts.initial_velocity_sigma)

@@ -27,20 +27,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from fgnav._typing import Array3, FloatArray, Mat3, Vec3
-from fgnav.frames import skew
+from fgnav.frames import exp_so3, prefix_products, skew
 
 N_STATES = 15
 P_, V_, TH_, BA_, BG_ = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12), slice(12, 15)
 _I3 = np.eye(3)
 
 
-def hat(v: Array3) -> FloatArray:
-    """(N, 3) vectors to (N, 3, 3) cross-product matrices."""
-    out = np.zeros((len(v), 3, 3))
-    out[:, 0, 1], out[:, 0, 2] = -v[:, 2], v[:, 1]
-    out[:, 1, 0], out[:, 1, 2] = v[:, 2], -v[:, 0]
-    out[:, 2, 0], out[:, 2, 1] = -v[:, 1], v[:, 0]
-    return out
 
 
 def cross_rows(a: Array3, b: Array3) -> Array3:
@@ -52,44 +45,8 @@ def cross_rows(a: Array3, b: Array3) -> Array3:
     return out
 
 
-def exp_so3(phi: Array3) -> FloatArray:
-    """Rodrigues' formula, vectorized: (N, 3) rotation vectors [rad] to (N, 3, 3) matrices.
-
-    ``Exp(phi) = (1 - b th^2) I + a [phi]x + b phi phi^T`` with ``a = sin(th)/th`` and
-    ``b = (1 - cos(th))/th^2`` (Taylor series below 0.05 rad, exact to 1e-14).
-    """
-    th2 = np.einsum("ni,ni->n", phi, phi)
-    if th2.max(initial=0.0) < 2.5e-3:
-        a = 1.0 - th2 / 6.0 * (1.0 - th2 / 20.0)
-        b = 0.5 - th2 / 24.0 * (1.0 - th2 / 30.0)
-    else:
-        th = np.sqrt(th2)
-        safe = np.where(th < 1e-6, 1.0, th)
-        a = np.where(th < 1e-6, 1.0 - th2 / 6.0, np.sin(safe) / safe)
-        b = np.where(th < 1e-6, 0.5 - th2 / 24.0, (1.0 - np.cos(safe)) / (safe * safe))
-    out: FloatArray = (b[:, None, None] * phi[:, :, None]) * phi[:, None, :]
-    d = 1.0 - b * th2
-    ax, ay, az = a * phi[:, 0], a * phi[:, 1], a * phi[:, 2]
-    out[:, 0, 0] += d
-    out[:, 1, 1] += d
-    out[:, 2, 2] += d
-    out[:, 0, 1] -= az
-    out[:, 1, 0] += az
-    out[:, 0, 2] += ay
-    out[:, 2, 0] -= ay
-    out[:, 1, 2] -= ax
-    out[:, 2, 1] += ax
-    return out
 
 
-def prefix_products(M: FloatArray) -> FloatArray:
-    """(N, 3, 3) running products ``M_0 M_1 ... M_j`` (Hillis-Steele scan, log2(N) steps)."""
-    C = M.copy()
-    shift = 1
-    while shift < len(C):
-        C[shift:] = C[:-shift] @ C[shift:]
-        shift *= 2
-    return C
 
 
 def exp3(phi: Vec3) -> Mat3:
@@ -227,42 +184,6 @@ def propagate(
     return new, inc
 
 
-def carry_attitude(
-    t_s: FloatArray,
-    gyro_body: Array3,
-    t_from: float,
-    t_to: float,
-    enu_R_body: Mat3,
-    omega_ie_enu: Vec3,
-) -> Mat3:
-    """Carry an attitude from ``t_from`` to ``t_to`` (either direction) with the gyros, vectorized.
-
-    Same result as :func:`fgnav.calib.align.propagate_attitude` (whole samples between the
-    interval indices, Earth rate removed), computed with one prefix product instead of a
-    per-sample loop.
-
-    Args:
-        t_s: (N,) IMU stamps [s].
-        gyro_body: (N, 3) calibrated angular rate [rad/s].
-        t_from: epoch of ``enu_R_body`` [s].
-        t_to: target epoch [s].
-        enu_R_body: attitude at ``t_from`` (3, 3).
-        omega_ie_enu: Earth rate in ENU [rad/s].
-    """
-    n = len(t_s)
-    i_from = int(np.clip(np.searchsorted(t_s, t_from), 0, n - 1))
-    i_to = int(np.clip(np.searchsorted(t_s, t_to), 0, n - 1))
-    lo, hi = sorted((i_from, i_to))
-    if hi == lo:
-        return enu_R_body
-    dt = t_s[lo + 1 : hi + 1] - t_s[lo:hi]
-    C = prefix_products(exp_so3(gyro_body[lo + 1 : hi + 1] * dt[:, None]))[-1]
-    E = exp3(-float(dt.sum()) * omega_ie_enu)
-    if i_to > i_from:  # R_to = Exp(-w_ie T) R_from C
-        R_to: Mat3 = E @ enu_R_body @ C
-    else:  # R_from = E R_to C  =>  R_to = E^T R_from C^T
-        R_to = E.T @ enu_R_body @ C.T
-    return R_to
 
 
 @dataclass(frozen=True)

@@ -19,6 +19,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from fgnav._typing import Array3, FloatArray, Vec3
+from fgnav.frames import skew_rows
 
 
 @dataclass(frozen=True)
@@ -133,10 +134,6 @@ def coordinated_attitude(enu_v: Array3, enu_a: Array3, gravity: float, heading0:
     return Rotation.from_euler("ZYX", np.column_stack([heading, pitch, roll])).as_matrix()
 
 
-def _hat(v: Array3) -> FloatArray:
-    z = np.zeros(len(v))
-    return np.stack([np.stack([z, -v[:, 2], v[:, 1]], -1), np.stack([v[:, 2], z, -v[:, 0]], -1),
-                     np.stack([-v[:, 1], v[:, 0], z], -1)], 1)
 
 
 def imu_from_attitude_velocity(t_s: FloatArray, enu_p0: Vec3, enu_v: Array3, enu_R_body: FloatArray,
@@ -151,7 +148,7 @@ def imu_from_attitude_velocity(t_s: FloatArray, enu_p0: Vec3, enu_v: Array3, enu
     R = enu_R_body
     phi = Rotation.from_matrix(np.einsum("nji,njk->nik", R[:-1], R[1:])).as_rotvec()
     w_nb = phi / dt[:, None]
-    P = _hat(phi)
+    P = skew_rows(phi)
     P2 = P @ P
     eye = np.eye(3)[None]
     J1 = eye + P / 2 + P2 / 6          # int_0^1 Exp(s phi) ds

@@ -33,6 +33,7 @@ import gtsam
 import numpy as np
 
 from fgnav._typing import Array3, FloatArray
+from fgnav.frames import skew_rows
 from fgnav.rig import LossKind, RobustLoss
 
 
@@ -51,10 +52,6 @@ def robust_rho_weight(x: FloatArray, loss: RobustLoss | None) -> tuple[FloatArra
     return rho, 1.0 / (1.0 + (x / k) ** 2)
 
 
-def _skew_rows(v: Array3) -> FloatArray:
-    z = np.zeros(len(v))
-    return np.stack([np.stack([z, -v[:, 2], v[:, 1]], -1), np.stack([v[:, 2], z, -v[:, 0]], -1),
-                     np.stack([-v[:, 1], v[:, 0], z], -1)], 1)
 
 
 def _jacobian_factor(terms: list[tuple[int, FloatArray]], b: FloatArray, model: gtsam.noiseModel.Base
@@ -117,7 +114,7 @@ class StationRows:
         vk = np.zeros(len(self._ukeys), np.uint64)
         vk[self._inv] = self.v_keys
         self._uvkeys = vk
-        self._skew_l = _skew_rows(self.l_eff)
+        self._skew_l = skew_rows(self.l_eff)
         ids = np.unique(self.station)
         self._loss_rows = {sid: self.station == sid for sid in ids}
 
@@ -281,7 +278,7 @@ class GnssVelocityRows(_ScaledRows):
         sw = np.sqrt(w)[:, None]
         inv_s = 1.0 / (self.sigma * self.scale[:, None])
         A_x = np.zeros((len(r), 3, 6))
-        A_x[:, :, :3] = -R @ _skew_rows(self._c(values))
+        A_x[:, :, :3] = -R @ skew_rows(self._c(values))
         A_x *= (inv_s * sw)[:, :, None]
         A_v = np.einsum("ni,ij->nij", inv_s * sw, np.eye(3))
         b = -r * sw
@@ -289,7 +286,7 @@ class GnssVelocityRows(_ScaledRows):
         terms: list[tuple[np.ndarray, FloatArray]] = [(self.x_keys, A_x), (self.v_keys, A_v)]
         if self.l_key is not None:
             assert self.omega_body is not None
-            A_l = R @ _skew_rows(self.omega_body) * (inv_s * sw)[:, :, None]  # d(R (w x l))/dl = R [w]x
+            A_l = R @ skew_rows(self.omega_body) * (inv_s * sw)[:, :, None]  # d(R (w x l))/dl = R [w]x
             terms.append((np.full(len(r), self.l_key, dtype=np.uint64), A_l))
         return [_jacobian_factor([(int(k[i]), A[i]) for k, A in terms], b[i], unit) for i in range(len(r))]
 
@@ -343,7 +340,7 @@ class GnssPositionRows(_ScaledRows):
         _, w = robust_rho_weight(np.linalg.norm(r, axis=1), self.loss)
         ws = (np.sqrt(w)[:, None] / (self.sigma * self.scale[:, None]))
         A_x = np.empty((len(r), 3, 6))
-        A_x[:, :, :3] = -R @ _skew_rows(self._lever(values)[None])[0]
+        A_x[:, :, :3] = -R @ skew_rows(self._lever(values)[None])[0]
         A_x[:, :, 3:] = R
         A_x *= ws[:, :, None]
         b = -r * np.sqrt(w)[:, None]
