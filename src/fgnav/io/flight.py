@@ -162,28 +162,83 @@ def read_flight_csv(folder: str | Path) -> Flight:
                   meta=meta)
 
 
-def write_flight_csv(flight: Flight, folder: str | Path, *, overwrite: bool = False) -> Path:
-    """Write ``flight`` as a CSV-contract folder (each file written atomically).
+_OUTPUT_NAMES = tuple(f"{s}.{ext}" for s in STREAMS for ext in ("csv", "parquet")) + ("flight.yaml",)
+
+
+def existing_flight_files(folder: str | Path) -> list[Path]:
+    """The flight files (CSV, Parquet, ``flight.yaml``) already in ``folder``."""
+    return [Path(folder) / n for n in _OUTPUT_NAMES if (Path(folder) / n).exists()]
+
+
+def write_flight_csv(flight: Flight, folder: str | Path, *, overwrite: bool = False,
+                     parquet: bool = False) -> list[Path]:
+    """Write a flight folder (CSV contract, optional Parquet copies, ``flight.yaml``) atomically.
+
+    CSV floats are written in their shortest round-trip form (pyarrow's writer, ~10x pandas').
+    Everything is written into a temporary folder beside ``folder`` first; it then becomes
+    ``folder`` by one rename, or (``overwrite``) its files replace the old ones one by one and
+    stale stream files of the old flight are removed.
+
+    Args:
+        flight: what to write.
+        folder: the flight folder.
+        overwrite: replace an existing flight in ``folder``.
+        parquet: also write ``<stream>.parquet``.
+
+    Returns:
+        The files written, inside ``folder``.
 
     Raises:
-        FileExistsError: if ``folder/imu.csv`` exists and ``overwrite`` is False.
+        FileExistsError: if ``folder`` holds flight files and ``overwrite`` is False.
     """
-    from fgnav.io.atomic import atomic_open
+    import errno
+    import os
+    import shutil
+    import tempfile
 
-    folder = Path(folder)
-    if (folder / "imu.csv").exists() and not overwrite:
-        raise FileExistsError(folder / "imu.csv")
-    folder.mkdir(parents=True, exist_ok=True)
-    for name, df in flight.streams().items():
-        with atomic_open(folder / f"{name}.csv", "w", newline="") as fh:
-            df.to_csv(fh, index=False, float_format="%.10g" if name != "gnss" else "%.12g")
-    if flight.meta:
-        import yaml
+    import yaml
 
-        from fgnav.io.atomic import atomic_write_text
+    out = Path(folder)
+    existing = existing_flight_files(out)
+    if existing and not overwrite:
+        raise FileExistsError(errno.EEXIST, "exists", str(existing[0]))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
+    try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes 0700; the folder gets the umask's mode
+        for name, df in flight.streams().items():
+            _write_csv(df, tmp / f"{name}.csv")
+            if parquet:
+                df.to_parquet(tmp / f"{name}.parquet", index=False)
+        (tmp / "flight.yaml").write_text(yaml.safe_dump(_plain(dict(flight.meta)), sort_keys=False),
+                                         encoding="utf-8")
+        names = sorted(p.name for p in tmp.iterdir())
+        if not out.exists():
+            os.rename(tmp, out)
+        else:
+            for n in names:
+                os.replace(tmp / n, out / n)
+            for p in existing:
+                if p.name not in names:
+                    p.unlink()
+            tmp.rmdir()
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+    return [out / n for n in names]
 
-        atomic_write_text(folder / "flight.yaml", yaml.safe_dump(_plain(dict(flight.meta)), sort_keys=False))
-    return folder
+
+def _write_csv(df: pd.DataFrame, path: Path) -> None:
+    """CSV of the contract with pyarrow's writer (shortest round-trip floats)."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+
+    with open(path, "wb") as fh:
+        fh.write((",".join(map(str, df.columns)) + "\n").encode())
+        pacsv.write_csv(pa.Table.from_pandas(df, preserve_index=False), fh,
+                        pacsv.WriteOptions(include_header=False, quoting_style="needed"))
 
 
 def _plain(obj: Any) -> Any:

@@ -4,19 +4,15 @@
 
 from __future__ import annotations
 
+import errno
 import logging
-import os
-import shutil
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
-import yaml
 
-from fgnav.io.flight import STREAMS, Flight, _plain
+from fgnav.io.flight import Flight, existing_flight_files, write_flight_csv
 from fgnav.io.normalize import gaps
 from fgnav.io.raw import ImportOptions, Role
 from fgnav.io.readers import merge_raw, read_log, read_raw
@@ -167,82 +163,11 @@ def inspect_log(
     )
 
 
-_OUTPUT_NAMES = tuple(f"{s}.{ext}" for s in STREAMS for ext in ("csv", "parquet")) + (
-    "flight.yaml",
-)
-
-
 def write_flight_dir(
     flight: Flight, out_dir: str | Path, *, overwrite: bool = False, parquet: bool = True
 ) -> list[Path]:
-    """Write a flight folder (CSV contract, Parquet copies, ``flight.yaml``) atomically.
-
-    CSV files follow the contract (``docs/formats.md``); floats are written in their shortest
-    round-trip form. Everything is written into a temporary folder beside ``out_dir`` first; it then becomes
-    ``out_dir`` by one rename, or (``overwrite``) its files replace the old ones one by one and
-    stale stream files of the old flight are removed.
-
-    Args:
-        flight: what to write.
-        out_dir: the flight folder.
-        overwrite: replace an existing flight in ``out_dir``.
-        parquet: also write ``<stream>.parquet`` (pyarrow).
-
-    Returns:
-        The files written, inside ``out_dir``.
-
-    Raises:
-        FileExistsError: if ``out_dir`` holds flight files and ``overwrite`` is False.
-    """
-    out = Path(out_dir)
-    existing = [out / n for n in _OUTPUT_NAMES if (out / n).exists()]
-    if existing and not overwrite:
-        raise FileExistsError(errno_exists(), "exists", str(existing[0]))
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
-    try:
-        for name, df in flight.streams().items():
-            _write_csv(df, tmp / f"{name}.csv")
-            if parquet:
-                df.to_parquet(tmp / f"{name}.parquet", index=False)
-        (tmp / "flight.yaml").write_text(
-            yaml.safe_dump(_plain(dict(flight.meta)), sort_keys=False), encoding="utf-8"
-        )
-        names = sorted(p.name for p in tmp.iterdir())
-        if not out.exists():
-            os.rename(tmp, out)
-        else:
-            for n in names:
-                os.replace(tmp / n, out / n)
-            for p in existing:
-                if p.name not in names:
-                    p.unlink()
-            tmp.rmdir()
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp, ignore_errors=True)
-    return [out / n for n in names]
-
-
-def _write_csv(df: pd.DataFrame, path: Path) -> None:
-    """CSV of the contract with pyarrow's writer (shortest round-trip floats; ~10x pandas' speed)."""
-    import pyarrow as pa
-    import pyarrow.csv as pacsv
-
-    with open(path, "wb") as fh:
-        fh.write((",".join(map(str, df.columns)) + "\n").encode())
-        pacsv.write_csv(
-            pa.Table.from_pandas(df, preserve_index=False),
-            fh,
-            pacsv.WriteOptions(include_header=False, quoting_style="needed"),
-        )
-
-
-def errno_exists() -> int:
-    """``errno.EEXIST`` (kept here so FileExistsError carries the file name)."""
-    import errno
-
-    return errno.EEXIST
+    """:func:`fgnav.io.flight.write_flight_csv` with Parquet copies by default (``fgnav import``)."""
+    return write_flight_csv(flight, out_dir, overwrite=overwrite, parquet=parquet)
 
 
 @dataclass(frozen=True)
@@ -289,10 +214,9 @@ def import_log(
         FileExistsError: ``out_dir`` holds a flight and ``overwrite`` is False.
     """
     out = Path(out_dir)
-    if not overwrite:
-        for n in _OUTPUT_NAMES:
-            if (out / n).exists():
-                raise FileExistsError(errno_exists(), "exists", str(out / n))
+    existing = existing_flight_files(out)
+    if existing and not overwrite:  # before reading the log
+        raise FileExistsError(errno.EEXIST, "exists", str(existing[0]))
     flight = read_log(path, options, rig=rig, extra=extra)
     if not isinstance(flight.meta.get("time_base"), dict):  # a flight folder copied through
         flight = Flight(
