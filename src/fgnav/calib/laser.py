@@ -41,11 +41,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 from numpy.typing import NDArray
 from scipy.optimize import least_squares, nnls
 
 from fgnav._typing import FloatArray
+from fgnav.calib.tables import numeric_columns, read_table
 from fgnav.errors import CalibrationError
 from fgnav.frames import wrap_angle
 from fgnav.rig import LossKind
@@ -196,28 +196,7 @@ def read_laser_reference(path: str | Path) -> LaserSamples:
     Raises:
         CalibrationError: one line naming the file and the missing or bad column.
     """
-    path = Path(path)
-    try:
-        df = pd.read_csv(path, comment="#", skipinitialspace=True)
-    except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as err:
-        raise CalibrationError(
-            f"{path}: not a readable CSV file ({str(err).splitlines()[0]})"
-        ) from err
-    missing = [c for c in REFERENCE_COLUMNS if c not in df.columns]
-    if missing:
-        raise CalibrationError(
-            f"{path}: missing column(s) {missing}; expected {list(REFERENCE_COLUMNS)}"
-        )
-    arr = {}
-    for c in REFERENCE_COLUMNS:
-        v = pd.to_numeric(df[c], errors="coerce").to_numpy(float)
-        bad = np.flatnonzero(~np.isfinite(v))
-        if len(bad):
-            raise CalibrationError(
-                f"{path}: row {bad[0] + 2} column {c!r}: expected a finite number, "
-                f"found {df[c].iloc[bad[0]]!r}"
-            )
-        arr[c] = v
+    arr = numeric_columns(read_table(path), REFERENCE_COLUMNS, source=path)
     if np.any(arr["range_ref_m"] <= 0):
         raise CalibrationError(f"{path}: range_ref_m must be positive")
     return LaserSamples(

@@ -18,6 +18,7 @@ import pandas as pd
 
 from fgnav.calib.laser import LaserSamples
 from fgnav.calib.radar import predict_aer
+from fgnav.calib.tables import numeric_columns, read_table
 from fgnav.errors import CalibrationError
 from fgnav.frames import rpy2matrices
 from fgnav.io.trajectory import Trajectory
@@ -35,22 +36,7 @@ def read_raw_laser_log(path: str | Path) -> pd.DataFrame:
     Raises:
         CalibrationError: naming the file and the missing or bad column.
     """
-    path = Path(path)
-    try:
-        df = pd.read_csv(path, comment="#", skipinitialspace=True)
-    except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as err:
-        raise CalibrationError(
-            f"{path}: not a readable CSV file ({str(err).splitlines()[0]})"
-        ) from err
-    missing = [c for c in RAW_COLUMNS if c not in df.columns]
-    if missing:
-        raise CalibrationError(f"{path}: missing column(s) {missing}; expected {list(RAW_COLUMNS)}")
-    out = df[list(RAW_COLUMNS)].apply(pd.to_numeric, errors="coerce")
-    bad = np.flatnonzero(~np.isfinite(out.to_numpy(float)).all(axis=1))
-    if len(bad):
-        raise CalibrationError(
-            f"{path}: row {bad[0] + 2}: expected finite numbers in {list(RAW_COLUMNS)}"
-        )
+    out = pd.DataFrame(numeric_columns(read_table(path), RAW_COLUMNS, source=path))
     return out.sort_values("t", kind="stable").reset_index(drop=True)
 
 

@@ -32,11 +32,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 from numpy.typing import NDArray
 from scipy.optimize import least_squares, nnls
 
 from fgnav._typing import Array3, FloatArray, Mat3, Vec3
+from fgnav.calib.tables import numeric_columns, read_table
 from fgnav.errors import CalibrationError, FgnavError
 from fgnav.frames import matrix2rpy, rpy2matrix, wrap_angle
 from fgnav.io.trajectory import Trajectory
@@ -137,12 +137,7 @@ def read_radar_track(path: str | Path, *, station: str | None = None) -> RadarTr
     """
     path = Path(path)
     if path.is_file() and path.suffix.lower() == ".csv":
-        try:
-            df = pd.read_csv(path, comment="#", skipinitialspace=True)
-        except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as err:
-            raise CalibrationError(
-                f"{path}: not a readable CSV file ({str(err).splitlines()[0]})"
-            ) from err
+        df = read_table(path)
     else:
         from fgnav.io.flight import load_flight
 
@@ -164,15 +159,7 @@ def read_radar_track(path: str | Path, *, station: str | None = None) -> RadarTr
         df = df[df["station"].astype(str) == station]
         if df.empty:
             raise CalibrationError(f"{path}: no rows for station {station!r}")
-    arr = {}
-    for c in TRACK_COLUMNS:
-        v = pd.to_numeric(df[c], errors="coerce").to_numpy(float)
-        bad = np.flatnonzero(~np.isfinite(v))
-        if len(bad):
-            raise CalibrationError(
-                f"{path}: row {bad[0] + 2} column {c!r}: expected a finite number"
-            )
-        arr[c] = v
+    arr = numeric_columns(df, TRACK_COLUMNS, source=path)
     order = np.argsort(arr["t"], kind="stable")
     return RadarTrack(
         arr["t"][order], arr["range"][order], arr["azimuth"][order], arr["elevation"][order]
