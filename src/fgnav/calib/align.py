@@ -3,8 +3,10 @@
 """Coarse initial alignment from the data: levelling from the accelerometers, heading from GNSS.
 
 1. Levelling: the mean specific force over the rest segment (:func:`rest_segments`: still
-   IMU and, where GNSS is available, GNSS speed below 0.3 m/s) near the chosen end of the flight (or, without one, over the first/last ``fallback_s`` seconds, reported as
-   "averaged") gives roll and pitch: ``f = g [-sin(pitch), sin(roll) cos(pitch), cos(roll) cos(pitch)]``.
+   IMU and, where GNSS is available, GNSS speed below 0.3 m/s) near the chosen end of the
+   flight (or, without one, over the first/last ``fallback_s`` seconds, reported as
+   "averaged") gives roll and pitch:
+   ``f = g [-sin(pitch), sin(roll) cos(pitch), cos(roll) cos(pitch)]``.
 2. Heading: the gyros carry the attitude (Earth rate removed) from the levelling epoch to the
    epochs where the GNSS horizontal speed exceeds ``min_speed`` [m/s]; the mean difference
    between the GNSS course and the body x-axis heading over ``heading_window_s`` sets the yaw.

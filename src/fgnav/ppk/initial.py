@@ -14,22 +14,24 @@ from __future__ import annotations
 
 import gtsam
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from fgnav._typing import Array3, FloatArray, Mat3
 from fgnav.errors import SolverError
+from fgnav.frames import exp_so3, prefix_products
 from fgnav.ppk.measurements import Measurements
 
 
 def chain_attitudes(R0: Mat3, pims: list[gtsam.PreintegratedCombinedMeasurements],
                     omega_ie_enu: FloatArray) -> FloatArray:
-    """(K, 3, 3) attitudes at the nodes from ``R0`` and the K-1 preintegrated rotations."""
-    out = np.empty((len(pims) + 1, 3, 3))
-    out[0] = R = R0
-    for i, pim in enumerate(pims):
-        R = R @ Rotation.from_rotvec(-(R.T @ omega_ie_enu) * pim.deltaTij()).as_matrix() @ pim.deltaRij().matrix()
-        out[i + 1] = R
-    return out
+    """(K, 3, 3) attitudes at the nodes from ``R0`` and the K-1 preintegrated rotations.
+
+    The Earth rate separates exactly as a nav-side rotation (see
+    :func:`fgnav.calib.align.propagate_attitude`): ``R_k = Exp(-w_ie t_k) R0 dR_0 ... dR_{k-1}``.
+    """
+    dR = np.array([R0] + [pim.deltaRij().matrix() for pim in pims])
+    t = np.concatenate([[0.0], np.cumsum([pim.deltaTij() for pim in pims])])
+    E = exp_so3(-t[:, None] * np.asarray(omega_ie_enu, float)[None, :])
+    return np.asarray(E @ prefix_products(dR))
 
 
 def _fixes(meas: Measurements, t_nodes: FloatArray, R_nodes: FloatArray, lever_gnss: FloatArray
