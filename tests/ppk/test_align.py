@@ -109,3 +109,26 @@ def test_backward_alignment_takes_the_start_heading_when_the_end_has_none() -> N
     end = align_flight(imu, meas, rig, env, at_end=True)
     assert end.heading_observable and "carried from the start" in end.heading_from
     assert abs(wrap_angle(end.rpy[2] - _truth_rpy(mf, end.t_s)[2])) < 3.0 * end.sigma_rpy[2]
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_crawling_ground_vehicle_takes_its_heading_from_the_gnss_track(seed: int) -> None:
+    """A ground vehicle at 1 m/s with 0.9 m fixes at 2.5 Hz and no GNSS velocity (the Husky's case).
+
+    Each fix's course is noise (a 0.9 m error over 0.4 s); a line fitted through 6 s of fixes
+    gives the course to a few degrees, and the nose-first vehicle's heading with it.
+    """
+    from fgnav.rig import VehicleKind
+    from fgnav.sim.multirotor import MultirotorNoise
+
+    noise = MultirotorNoise(gnss_sigma_pos=(0.9, 0.9, 1.8), gnss_rate_hz=2.5, accel_bias=0.05)
+    mf = in_air_flight(seed, speed=1.0, crab_deg=0.0, duration_s=60.0, noise=noise)
+    gnss = mf.flight.gnss[["t", "lat", "lon", "h"]]
+    rig = dataclasses.replace(
+        mf.rig, vehicle=VehicleKind.GROUND, gnss=dataclasses.replace(mf.rig.gnss, use_velocity=False)
+    )
+    al = _align(Flight(imu=mf.flight.imu, gnss=gnss, meta=dict(mf.flight.meta)), rig)
+    assert al.heading_from == "gnss course" and al.heading_observable, al.notes
+    err = abs(wrap_angle(al.rpy[2] - _truth_rpy(mf, al.t_s)[2]))
+    assert err < 3.0 * al.sigma_rpy[2], (math.degrees(err), math.degrees(al.sigma_rpy[2]))
+    assert al.sigma_rpy[2] < 8.0 * DEG

@@ -172,8 +172,10 @@ class AlignOptions:
         motion_target_sigma_deg: the window stops growing once the predicted yaw 1-sigma is below this.
         observable_sigma_deg: a heading whose 1-sigma exceeds this is reported unobservable.
         unobservable_sigma: yaw 1-sigma reported when the heading is unobservable [rad].
-        course_min_speed: horizontal speed from which the GNSS course is used (fixed wing, ground) [m/s].
-        course_window_s: GNSS track length used for the course [s].
+        course_min_speed: slowest horizontal speed whose GNSS course is used (fixed wing, ground) [m/s];
+            a window must also be faster than five sigmas of its own speed estimate.
+        course_fit_s: length of one course window (a velocity fitted to its fixes) [s].
+        course_window_s: farthest a course window may lie from the alignment epoch [s].
         course_sigma_ground_deg: floor of the course-heading 1-sigma of a ground vehicle [deg].
         course_sigma_fixed_wing_deg: likewise for a fixed wing (crab in wind) [deg].
         log_attitude_sigma_deg: roll, pitch, yaw 1-sigma of the log's attitude where it gives none [deg].
@@ -192,8 +194,9 @@ class AlignOptions:
     motion_target_sigma_deg: float = 1.0
     observable_sigma_deg: float = 10.0
     unobservable_sigma: float = math.pi
-    course_min_speed: float = 3.0
-    course_window_s: float = 10.0
+    course_min_speed: float = 0.5
+    course_fit_s: float = 6.0
+    course_window_s: float = 60.0
     course_sigma_ground_deg: float = 2.0
     course_sigma_fixed_wing_deg: float = 8.0
     log_attitude_sigma_deg: tuple[float, float, float] = (1.0, 1.0, 5.0)

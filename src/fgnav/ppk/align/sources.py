@@ -179,38 +179,134 @@ def mag_candidate(
     return Candidate("magnetometer", tilt.t_s, R, np.array([np.inf, np.inf, sig]), note), note
 
 
+def _course_windows(
+    inp: AlignmentInputs, track: GyroTrack, tilt: Candidate, opts: AlignOptions
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None:
+    """Per non-overlapping window of ``course_fit_s``: mid time, course - body yaw, its 1-sigma, speed.
+
+    With a GNSS velocity stream each epoch's course is compared with the gyro-carried body yaw at
+    that epoch and the window's value is their weighted circular mean (weights speed^2 / sigma_v^2);
+    without one the window's velocity is a weighted least-squares line through its positions, its
+    course compared with the mean body yaw over the window (a constant turn keeps the chord parallel
+    to the mid-window heading). The 1-sigma is the cross-track velocity sigma over the speed. Windows
+    slower than ``course_min_speed`` or than five sigmas of their own speed are dropped.
+    """
+    t = inp.gnss_t_s
+    if t is None or inp.gnss_enu_p is None:
+        return None
+    p = np.asarray(inp.gnss_enu_p, float)[:, :2]
+    sp = inp.gnss_sigma_p
+    s2 = (
+        np.full(len(t), 1.0)
+        if sp is None
+        else np.nan_to_num(np.mean(np.asarray(sp, float)[:, :2] ** 2, axis=1), nan=1.0, posinf=1e6)
+    )
+    v = inp.gnss_enu_v
+    sv = inp.gnss_sigma_v
+    ok = (t >= inp.t_s[0]) & (t <= inp.t_s[-1]) & np.isfinite(p).all(axis=1) & (s2 > 0)
+    if v is not None:
+        ok &= np.isfinite(np.asarray(v, float)[:, :2]).all(axis=1)
+    idx = np.flatnonzero(ok)
+    if len(idx) < 3:
+        return None
+    R_t = track.carry(tilt.enu_R_body, tilt.t_s, t[idx], inp.omega_ie_enu)
+    yaw = np.unwrap(np.arctan2(R_t[:, 1, 0], R_t[:, 0, 0]))
+    edges = np.arange(t[idx[0]], t[idx[-1]] + opts.course_fit_s, opts.course_fit_s)
+    which = np.searchsorted(edges, t[idx], side="right") - 1
+    out: list[tuple[float, float, float, float]] = []
+    for w in np.unique(which):
+        m = np.flatnonzero(which == w)
+        if len(m) < 3:
+            continue
+        tt = t[idx[m]]
+        if v is not None:
+            vv = np.asarray(v, float)[idx[m], :2]
+            var = (
+                np.full(len(m), 0.1**2)
+                if sv is None
+                else np.nan_to_num(np.mean(np.asarray(sv, float)[idx[m], :2] ** 2, axis=1), nan=1.0)
+            )
+            speed_j = np.hypot(vv[:, 0], vv[:, 1])
+            wj = speed_j**2 / np.maximum(var, 1e-12)
+            if wj.sum() <= 0:
+                continue
+            d, _ = circmean(np.arctan2(vv[:, 1], vv[:, 0]) - yaw[m], wj)
+            speed = float(np.mean(speed_j))
+            sig_v = float(np.sqrt(1.0 / np.sum(1.0 / np.maximum(var, 1e-12))))
+            sig = float(1.0 / np.sqrt(wj.sum()))
+        else:
+            wj = 1.0 / s2[idx[m]]
+            tc = float(np.sum(wj * tt) / wj.sum())
+            stt = float(np.sum(wj * (tt - tc) ** 2))
+            if stt <= 0:
+                continue
+            pc = np.sum(wj[:, None] * p[idx[m]], axis=0) / wj.sum()
+            vel = np.sum((wj * (tt - tc))[:, None] * (p[idx[m]] - pc), axis=0) / stt
+            speed = float(np.hypot(vel[0], vel[1]))
+            sig_v = float(np.sqrt(1.0 / stt))
+            if speed <= 0:
+                continue
+            yaw_mid, _ = circmean(yaw[m], wj)
+            d = float(wrap_angle(np.arctan2(vel[1], vel[0]) - yaw_mid))
+            sig = sig_v / speed
+        if speed < max(opts.course_min_speed, 5.0 * sig_v):
+            continue
+        out.append((float(np.mean(tt)), float(d), float(sig), speed))
+    if not out:
+        return None
+    a = np.array(out)
+    return a[:, 0], a[:, 1], a[:, 2], a[:, 3]
+
+
 def course_candidate(
     inp: AlignmentInputs, track: GyroTrack, tilt: Candidate, opts: AlignOptions, *, at_end: bool
 ) -> tuple[Candidate | None, str]:
-    """GNSS course as the heading, only for vehicles that move nose-first (fixed wing, ground)."""
+    """GNSS course as the heading, only for vehicles that move nose-first (fixed wing, ground).
+
+    The course comes from windows of ``course_fit_s`` (:func:`_course_windows`), so a vehicle that
+    crawls with metre-level fixes (a ground robot at 1 m/s, 0.9 m fixes) still gives one. Windows
+    are taken from the alignment epoch on, as long as adding one lowers the 1-sigma: the windows'
+    combined sigma (inflated when they scatter more than it predicts: reversing, skidding) and the
+    gyro drift over the carry from the windows back to the alignment epoch.
+    """
     kind = inp.hints.vehicle
     if kind not in (VehicleKind.FIXED_WING, VehicleKind.GROUND):
         return None, ""
-    t, v = inp.gnss_t_s, inp.gnss_enu_v
-    if t is None:
+    if inp.gnss_t_s is None:
         return None, "gnss course: no GNSS"
-    if v is None and inp.gnss_enu_p is not None and len(t) > 2:
-        v = np.gradient(inp.gnss_enu_p, t, axis=0)
-    if v is None:
-        return None, "gnss course: no GNSS velocity"
-    inside = (t >= inp.t_s[0]) & (t <= inp.t_s[-1]) & np.isfinite(v).all(axis=1)
-    sp = np.hypot(v[:, 0], v[:, 1])
-    moving = np.flatnonzero(inside & (sp > opts.course_min_speed))
-    if not len(moving):
-        return None, f"gnss course: the horizontal speed never exceeds {opts.course_min_speed:g} m/s"
-    if at_end:
-        moving = moving[t[moving] >= t[moving[-1]] - opts.course_window_s]
-    else:
-        moving = moving[t[moving] <= t[moving[0]] + opts.course_window_s]
-    R_t = track.carry(tilt.enu_R_body, tilt.t_s, t[moving], inp.omega_ie_enu)
-    body_yaw = np.arctan2(R_t[:, 1, 0], R_t[:, 0, 0])
-    course = np.arctan2(v[moving, 1], v[moving, 0])
-    d, spread = circmean(course - body_yaw)
+    wins = _course_windows(inp, track, tilt, opts)
+    if wins is None:
+        return None, (
+            f"gnss course: no {opts.course_fit_s:g} s stretch of the track faster than "
+            f"{opts.course_min_speed:g} m/s and five sigmas of its own speed"
+        )
+    tm, d, sig, speed = wins
+    t_ref = float(inp.t_s[-1] if at_end else inp.t_s[0])
+    order = np.argsort(np.abs(tm - t_ref))
+    order = order[np.abs(tm[order] - t_ref) <= opts.course_window_s]
+    if not len(order):
+        return None, f"gnss course: not under way within {opts.course_window_s:g} s of the alignment epoch"
+    best: tuple[float, float, int, float] | None = None  # sigma, mean, windows used, scatter
+    for k in range(1, len(order) + 1):
+        sel = order[:k]
+        w = 1.0 / sig[sel] ** 2
+        m, _ = circmean(d[sel], w)
+        s_meas = float(np.sqrt(1.0 / w.sum()))
+        chi2 = float(np.sum(w * wrap_angle(d[sel] - m) ** 2) / (k - 1)) if k > 1 else 1.0
+        s_meas *= math.sqrt(max(chi2, 1.0))
+        dt = float(np.sum(w * np.abs(tm[sel] - t_ref)) / w.sum())
+        drift = math.hypot(inp.gyro_bias_sigma * dt, inp.gyro_noise_density * math.sqrt(dt))
+        s_tot = math.hypot(s_meas, drift)
+        if best is None or s_tot < best[0]:
+            best = (s_tot, m, k, chi2)
+    assert best is not None
+    s_tot, m, k, chi2 = best
     floor = opts.course_sigma_ground_deg if kind is VehicleKind.GROUND else opts.course_sigma_fixed_wing_deg
-    sig = max(spread / math.sqrt(len(moving)), floor * DEG)
-    R = rpy2matrix(0.0, 0.0, d) @ tilt.enu_R_body
+    sigma = max(s_tot, floor * DEG)
+    R = rpy2matrix(0.0, 0.0, m) @ tilt.enu_R_body
     note = (
-        f"gnss course ({kind.value}): {len(moving)} epochs above {opts.course_min_speed:g} m/s, "
-        f"spread {math.degrees(spread):.2f} deg"
+        f"gnss course ({kind.value}): {k} window(s) of {opts.course_fit_s:g} s, "
+        f"{float(np.min(speed[order[:k]])):.1f}-{float(np.max(speed[order[:k]])):.1f} m/s, "
+        f"scatter {math.sqrt(max(chi2, 0.0)):.1f} of its sigma, 1-sigma {math.degrees(sigma):.2f} deg"
     )
-    return Candidate("gnss course", tilt.t_s, R, np.array([np.inf, np.inf, sig]), note), note
+    return Candidate("gnss course", tilt.t_s, R, np.array([np.inf, np.inf, sigma]), note), note
