@@ -58,3 +58,29 @@ def test_a_gnss_timing_error_is_named_not_taken_for_a_lever_arm() -> None:
     assert est.lever_arm[0] - TRUE[0] > 0.3  # the lever arm alone is off by about v tau
     text = " ".join(est.timing_warnings)
     assert "with a GNSS time offset of +6" in text and "fgnav calib time" in text, est.warnings
+
+
+def test_sparse_lu_fallback_gives_the_lever_arm_covariance_of_gtsams_marginals() -> None:
+    """Where gtsam's Cholesky gives up, the batch takes its sigmas from a sparse LU: the lever arm's too.
+
+    (It raised ``KeyError: 'lever_arm_cov'`` in ``estimate_lever_arm`` on the ansfl path_11 segment.)
+    Checked on a well-conditioned flight where both exist.
+    """
+    import gtsam
+
+    from fgnav.ppk.batch import BatchOptions, lu_node_sigmas
+    from fgnav.ppk.keys import X
+    from fgnav.ppk.lm import LmParams, linearize, optimize
+    from fgnav.ppk.problem import build_problem
+
+    sim = simulate_paper_flight(_rtk_mems(4, duration_s=120.0))
+    pb = build_problem(sim.flight, sim.rig, BatchOptions(estimate_lever_arm=True, noise_estimation=False))
+    assert pb.l_key is not None
+    K = pb.n_nodes
+    graph, blocks = pb.factors(0, K - 1, 0, K - 2, [], pb.rows.new_state())
+    vals = optimize(graph, pb.full_values(), LmParams(), None, blocks).values
+    gfg = linearize(graph, blocks, vals)
+    want = gtsam.Marginals(gfg, vals).marginalCovariance(pb.l_key)
+    R = np.array([vals.atPose3(X(i)).rotation().matrix() for i in range(K)])
+    *_, covs = lu_node_sigmas(gfg, vals, K, R, extra_keys=[pb.l_key])
+    np.testing.assert_allclose(covs[pb.l_key], want, rtol=1e-6, atol=1e-12)

@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -100,7 +101,12 @@ def solve_batch(flight: Flight | FlightStreams, rig: Rig, options: BatchOptions 
         res1.seconds,
     )
     result = res1
-    diag: dict[str, Any] = {"nodes": K, "zupt_nodes": int(pb.zupt.sum()), "stage1_iterations": res1.iterations}
+    diag: dict[str, Any] = {
+        "nodes": K,
+        "zupt_nodes": int(pb.zupt.sum()),
+        "nonholonomic_nodes": len(pb.rows.node_nhc),
+        "stage1_iterations": res1.iterations,
+    }
     if opts.second_stage:
         t4 = time.perf_counter()
         if update(state, pb.rows, res1.values, opts, 0, K - 1):
@@ -139,7 +145,8 @@ def solve_batch(flight: Flight | FlightStreams, rig: Rig, options: BatchOptions 
     marg = None
     if opts.marginals:
         t5 = time.perf_counter()
-        marg, held, (sp, sv, sa) = _marginals(pb, graph, blocks, vals, Rm)
+        lu_cov: dict[int, FloatArray] = {}
+        marg, held, (sp, sv, sa) = _marginals(pb, graph, blocks, vals, Rm, lu_cov)
         for b in blocks:
             getattr(b, "forget", lambda: None)()
         if held:
@@ -148,6 +155,8 @@ def solve_batch(flight: Flight | FlightStreams, rig: Rig, options: BatchOptions 
             diag["marginals"] = "sparse LU"
         if pb.l_key is not None and marg is not None:
             diag["lever_arm_cov"] = marg.marginalCovariance(pb.l_key)
+        elif pb.l_key is not None and pb.l_key in lu_cov:
+            diag["lever_arm_cov"] = lu_cov[pb.l_key]
         timings["marginals"] = time.perf_counter() - t5
     calib_text = ""
     if pb.extra:
@@ -190,9 +199,17 @@ def solve_batch(flight: Flight | FlightStreams, rig: Rig, options: BatchOptions 
 
 
 def _marginals(
-    pb: Problem, graph: gtsam.NonlinearFactorGraph, blocks: list[Any], vals: gtsam.Values, Rm: FloatArray
+    pb: Problem,
+    graph: gtsam.NonlinearFactorGraph,
+    blocks: list[Any],
+    vals: gtsam.Values,
+    Rm: FloatArray,
+    lu_cov: dict[int, FloatArray],
 ) -> tuple[gtsam.Marginals | None, list[dict[str, Any]], tuple[FloatArray, FloatArray, FloatArray]]:
     """Gtsam's marginals; an indeterminate system gets weak priors at the named node, else a SolverError.
+
+    Where gtsam's Cholesky fails and a sparse LU gives the sigmas (no ``Marginals`` then), the
+    covariance of the estimated lever arm is put into ``lu_cov`` by its key.
 
     A state nothing in the data fixes (the heading of a static log, a span without aiding) makes
     the information matrix numerically indeterminate. Up to three times, a weak prior (attitude
@@ -219,9 +236,11 @@ def _marginals(
                 # gtsam's Cholesky gives up on a poorly conditioned system; an LU with pivoting of
                 # the same normal matrix usually does not (exact sigmas, no prior added)
                 try:
-                    sig = lu_node_sigmas(gfg, vals, pb.n_nodes, Rm)
+                    keys = [pb.l_key] if pb.l_key is not None else []
+                    *sig, covs = lu_node_sigmas(gfg, vals, pb.n_nodes, Rm, extra_keys=keys)
                     logger.info("batch: marginals by sparse LU (gtsam's Cholesky found the system indeterminate)")
-                    return None, held, sig
+                    lu_cov.update(covs)
+                    return None, held, (sig[0], sig[1], sig[2])
                 except (SolverError, RuntimeError, np.linalg.LinAlgError):
                     pass
             key = indeterminate_key(err)
@@ -242,9 +261,18 @@ def _marginals(
 
 
 def lu_node_sigmas(
-    gfg: gtsam.GaussianFactorGraph, vals: gtsam.Values, n: int, R: FloatArray, chunk: int = 150
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Per-node 1-sigma as :func:`node_sigmas`, from a sparse LU (scipy) of the linearized system."""
+    gfg: gtsam.GaussianFactorGraph,
+    vals: gtsam.Values,
+    n: int,
+    R: FloatArray,
+    chunk: int = 150,
+    *,
+    extra_keys: Sequence[int] = (),
+) -> tuple[FloatArray, FloatArray, FloatArray, dict[int, FloatArray]]:
+    """Per-node 1-sigma as :func:`node_sigmas`, from a sparse LU (scipy) of the linearized system.
+
+    Also the marginal covariance of each of ``extra_keys`` (a flight-wide state such as the lever arm).
+    """
     import scipy.sparse as sps
     import scipy.sparse.linalg as spla
 
@@ -278,7 +306,14 @@ def lu_node_sigmas(
         sp[i] = np.sqrt(np.abs(np.diag(Ct)))
         sa[i] = np.sqrt(np.abs(np.diag(C[:3, :3])))
         sv[i] = np.sqrt(np.abs(np.diag(C[6:9, 6:9])))
-    return sp, sv, sa
+    covs: dict[int, FloatArray] = {}
+    for key in extra_keys:
+        a, stop = cols[int(key)]
+        d = stop - a
+        unit = np.zeros((N.shape[0], d))
+        unit[np.arange(a, a + d), np.arange(d)] = 1.0
+        covs[int(key)] = np.asarray(lu.solve(unit)[a : a + d], float)
+    return sp, sv, sa, covs
 
 
 def _held_notes(held: list[dict[str, Any]] | None) -> list[str]:
