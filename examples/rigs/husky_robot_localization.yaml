@@ -13,7 +13,11 @@
 #   importer passes it as the attitude stream.
 # - GNSS: /fix covariance (about 0.81/0.81/3.24 m^2, type approximated) gives the sigmas; the
 #   antenna position is not published (frame /gps has no transform): zero lever arm. No velocity.
-# - A Husky is a ground vehicle: its GNSS course is its heading (when it drives forward).
+# - A Husky is a ground vehicle: its GNSS course is its heading (when it drives forward), and a
+#   skid-steer one: its centre (base_link) moves neither sideways nor up (non-holonomic constraint,
+#   on for vehicle: ground). base_link is 0.3 m right of and 0.52 m below the IMU (the transform
+#   above: imu_link at (0, -0.3, 0.52) in base_link), so the constraint's point is (0, 0.3, -0.52)
+#   from the IMU in body FLU.
 schema_version: 1
 origin: null
 vehicle: ground
@@ -34,5 +38,7 @@ gnss:
   use_velocity: true
   time_offset_s: 0.0
   robust: {loss: huber, threshold: 3.0}
+nonholonomic:
+  lever_arm_m: [0.0, 0.3, -0.52]
 stations: []
 calibration: {}

@@ -75,6 +75,12 @@ _DEFAULT = Method.COMBINED
     metavar="SECONDS",
     help="Estimate the noise scale factors from the first SECONDS of the flight (0: the whole flight).",
 )
+@click.option(
+    "--nonholonomic/--no-nonholonomic",
+    default=None,
+    help="Apply (or not) the wheeled-vehicle constraint of the rig's nonholonomic section "
+    "(default: as the rig says, which is on for vehicle: ground; docs/solvers.md).",
+)
 def solve(
     flight: Path,
     rig_path: Path,
@@ -88,6 +94,7 @@ def solve(
     as_json: bool,
     no_noise_estimation: bool,
     noise_span: float,
+    nonholonomic: bool | None,
 ) -> None:
     """Solve FLIGHT (a flight folder or a log file) with the sensor rig."""
     from fgnav import ppk, progress
@@ -110,6 +117,8 @@ def solve(
         check_report_dir(report_dir, overwrite=overwrite)
     qc = load_qc_options(qc_path) if qc_path else None
     rig = load_rig(rig_path)
+    if nonholonomic is not None:
+        rig = dataclasses.replace(rig, nonholonomic=dataclasses.replace(rig.nonholonomic, enabled=nonholonomic))
     with progress.task("load flight"):
         fl = load_flight(flight)
     check_time_base(fmt, TimeBase.from_flight_meta(fl.meta), source=str(flight))  # before the solve

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from fgnav.models.base import Linearized, MeasurementModel
 from fgnav.models.gnss import GnssPositionModel, GnssPositionShifted, GnssVelocityModel, GnssVelocityShifted
+from fgnav.models.nhc import NonHolonomicModel
 from fgnav.models.station import StationAerModel
 from fgnav.models.zupt import ZeroVelocityModel
 
@@ -26,6 +27,7 @@ __all__ = [
     "GnssVelocityShifted",
     "Linearized",
     "MeasurementModel",
+    "NonHolonomicModel",
     "StationAerModel",
     "ZeroVelocityModel",
 ]

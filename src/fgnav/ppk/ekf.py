@@ -32,6 +32,7 @@ from fgnav.frames import matrix2rpy
 from fgnav.io.flight import Flight
 from fgnav.io.trajectory import Trajectory
 from fgnav.models.gnss import GnssPositionModel, GnssVelocityModel
+from fgnav.models.nhc import NonHolonomicModel
 from fgnav.models.station import channel_jacobian
 from fgnav.ppk.align import Alignment, propagate_attitude
 from fgnav.ppk.align import align as align_alignment
@@ -86,6 +87,8 @@ class EkfOptions:
         noise_scale: sigma multipliers to apply (group -> factor), or None.
         noise_estimation_span_s: estimate them from the first this many seconds (None: all;
             :class:`fgnav.ppk.problem.options.ProblemOptions`).
+        nonholonomic: the non-holonomic constraint of a wheeled vehicle at every epoch
+            (``rig.nonholonomic``; None: as the rig says, on for ``vehicle: ground``).
     """
 
     gate_probability: float | None = 0.999
@@ -99,6 +102,7 @@ class EkfOptions:
     noise_estimation: bool = True
     noise_scale: Mapping[str, float] | None = None
     noise_estimation_span_s: float | None = 600.0
+    nonholonomic: bool | None = None
 
     def __post_init__(self) -> None:
         check_factors(self.noise_scale, where="EkfOptions.noise_scale")
@@ -209,7 +213,10 @@ def solve_ekf(flight: Flight | FlightStreams, rig: Rig, options: EkfOptions | No
             streams,
             rig,
             ProblemOptions(
-                zupt=opts.zupt, zupt_sigma=opts.zupt_sigma, noise_estimation_span_s=opts.noise_estimation_span_s
+                zupt=opts.zupt,
+                zupt_sigma=opts.zupt_sigma,
+                noise_estimation_span_s=opts.noise_estimation_span_s,
+                nonholonomic=opts.nonholonomic,
             ),
         )
         timings["noise_estimation"] = time.perf_counter() - t_ns
@@ -433,7 +440,10 @@ def _run(
     if g is not None:
         gnss_R = g.sigma_p**2
         gnss_gate = gnss_epoch_sigma(g) ** 2
-    names = ["gnss_pos", "gnss_vel", "zupt"] + [
+    use_nhc = rig.uses_nonholonomic if opts.nonholonomic is None else opts.nonholonomic
+    nhc_lever = np.array(rig.nonholonomic.lever_arm, float)
+    nhc_R = np.diag(np.array(rig.nonholonomic.sigma, float) ** 2)
+    names = ["gnss_pos", "gnss_vel", "zupt", "nhc"] + [
         f"{tr.station_id}_{c}" for tr in meas.tracks for c in ("range", "angles")
     ]
     gates = {name: StreamGate(name) for name in names}
@@ -508,12 +518,19 @@ def _run(
             H[:, V_] = np.eye(3)
             zupt_block = [Block(slice(0, 3), gates["zupt"], gated=False)]
             used += flt.update(t, -flt.x.enu_v, H, np.eye(3) * opts.zupt_sigma**2, zupt_block)
+        elif use_nhc:
+            x = flt.x
+            w_nb = pcs.gyro_body[e - 1] - x.bias_gyro - x.enu_R_body.T @ w_ie
+            ln = NonHolonomicModel(nhc_lever, w_nb[None]).linearize(x.nav)
+            nhc_block = [Block(slice(0, 2), gates["nhc"])]
+            flt.update(t, -ln.z[0], error_state_jacobian(ln.H[0]), nhc_R, nhc_block)
         out["n_upd"][i] = used
         record(i)
     diag: dict[str, Any] = {
         "consider": [] if consider is None else list(consider.stations),
         "epochs": n - 1,
         "zupt_epochs": int(zupt[1:].sum()),
+        "nonholonomic": bool(use_nhc),
         "gate_probability": opts.gate_probability,
     }
     rejected_t: dict[str, list[float]] = {}

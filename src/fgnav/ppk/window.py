@@ -282,6 +282,7 @@ def run_pass(
         "iterations": iters,
         "stage2_steps": stage2,
         "zupt_nodes": int(pb.zupt.sum()),
+        "nonholonomic_nodes": len(pb.rows.node_nhc),
         "windows_not_converged": not_converged,
         "reinitialized": reinits,
         "inconsistent_nodes": int((~rec.consistent).sum()),

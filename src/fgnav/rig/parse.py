@@ -26,6 +26,7 @@ from fgnav.rig.schema import (
     ImuConfig,
     InitialAttitude,
     LossKind,
+    NonHolonomic,
     PointOfInterest,
     Rig,
     RobustLoss,
@@ -379,6 +380,8 @@ def rig_from_dict(data: Any, *, source: str = "<rig>") -> Rig:
     initial = _initial_attitude(top.sub("initial_attitude")) if top.data.get("initial_attitude") is not None else None
     top.used.add("initial_attitude")
     points = _points_of_interest(top.get("points_of_interest", {}), f"{source}.points_of_interest")
+    nhc = _nonholonomic(top.sub("nonholonomic")) if top.data.get("nonholonomic") is not None else NonHolonomic()
+    top.used.add("nonholonomic")
     calib = top.get("calibration", {}) or {}
     if not isinstance(calib, Mapping):
         raise RigError(f"{source}.calibration: expected a mapping, found {type(calib).__name__}")
@@ -392,7 +395,27 @@ def rig_from_dict(data: Any, *, source: str = "<rig>") -> Rig:
         vehicle=vehicle,
         initial_attitude=initial,
         points_of_interest=points,
+        nonholonomic=nhc,
     )
+
+
+def _nonholonomic(sec: _Section) -> NonHolonomic:
+    """``nonholonomic: {enabled, sigma_m_s: [lateral, vertical], lever_arm_m: [x, y, z], robust}``."""
+    d = NonHolonomic()
+    enabled = sec.get("enabled")
+    sig = sec.get("sigma_m_s", list(d.sigma))
+    where = f"{sec.where}.sigma_m_s"
+    if not isinstance(sig, list | tuple) or len(sig) != 2:
+        raise RigError(f"{where}: expected [lateral, vertical] 1-sigma [m/s], found {_show(sig)}")
+    s2 = (_num(sig[0], where=where, positive=True), _num(sig[1], where=where, positive=True))
+    out = NonHolonomic(
+        enabled=None if enabled is None else _bool(enabled, where=f"{sec.where}.enabled"),
+        sigma=s2,
+        lever_arm=_vec3(sec.get("lever_arm_m", list(d.lever_arm)), where=f"{sec.where}.lever_arm_m"),
+        robust=_loss(sec.sub("robust"), d.robust),
+    )
+    sec.done()
+    return out
 
 
 def _vehicle(value: Any, *, where: str) -> VehicleKind | None:

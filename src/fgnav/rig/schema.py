@@ -300,6 +300,27 @@ class PointOfInterest:
 
 
 @dataclass(frozen=True)
+class NonHolonomic:
+    """The non-holonomic constraint of a wheeled ground vehicle (docs/solvers.md).
+
+    A wheel that neither slips nor skids moves along its own heading: at the point between the
+    wheels that do not steer (a car's rear axle centre, a skid-steer robot's centre), the body-frame
+    velocity across and up is zero up to ``sigma`` (tyre slip, suspension, terrain).
+
+    Attributes:
+        enabled: apply it (None: for ``vehicle: ground`` only).
+        sigma: 1-sigma of the lateral and vertical body-frame velocity [m/s].
+        lever_arm: ``body_p_point``: that point from the IMU, body FLU [m].
+        robust: loss of the constraint (slides and skids are its outliers).
+    """
+
+    enabled: bool | None = None
+    sigma: tuple[float, float] = (0.1, 0.1)
+    lever_arm: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    robust: RobustLoss = RobustLoss(LossKind.HUBER, 3.0)
+
+
+@dataclass(frozen=True)
 class Rig:
     """The whole sensor rig.
 
@@ -312,6 +333,7 @@ class Rig:
         vehicle: how the vehicle moves (None: not stated; no nose-first assumption is made).
         initial_attitude: the attitude known at the first IMU epoch, or None.
         points_of_interest: named points of the vehicle for ``fgnav export --poi NAME``.
+        nonholonomic: the wheeled-vehicle constraint (applied by default for ``vehicle: ground``).
     """
 
     origin: tuple[float, float, float] | None = None
@@ -323,6 +345,14 @@ class Rig:
     vehicle: VehicleKind | None = None
     initial_attitude: InitialAttitude | None = None
     points_of_interest: Mapping[str, PointOfInterest] = field(default_factory=dict)
+    nonholonomic: NonHolonomic = NonHolonomic()
+
+    @property
+    def uses_nonholonomic(self) -> bool:
+        """Whether the solvers apply the non-holonomic constraint (stated, or a ground vehicle)."""
+        if self.nonholonomic.enabled is not None:
+            return self.nonholonomic.enabled
+        return self.vehicle is VehicleKind.GROUND
 
     @classmethod
     def load(cls, path: str | Path) -> Rig:

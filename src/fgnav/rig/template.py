@@ -70,6 +70,10 @@ vehicle: multirotor          # multirotor | fixed_wing | ground: GNSS course is 
 #   sigma_deg: [1, 1, 5]     # ... and their 1-sigma; or only the heading:
 #   heading_deg: 0           # compass heading, clockwise from true north
 #   heading_sigma_deg: 10
+# nonholonomic:              # wheeled vehicles (on by default for vehicle: ground): no velocity across
+#   enabled: true            # or up at the point between the non-steered wheels (docs/solvers.md)
+#   sigma_m_s: [0.1, 0.1]    # lateral, vertical 1-sigma (tyre slip, suspension); scaled by the noise estimation
+#   lever_arm_m: [0, 0, 0]   # that point from the IMU, body FLU [m]
 points_of_interest:          # optional: points for `fgnav export --poi NAME` (body FLU, from the IMU)
   camera: {lever_arm_m: [0.10, 0.0, -0.05], mounting_rpy_deg: [0, 0, 0]}
 calibration: {}              # notes written by `fgnav calib ...`

@@ -96,6 +96,14 @@ def rig_to_dict(rig: Rig) -> dict[str, Any]:
     out["stations"] = stations
     if rig.vehicle is not None:
         out["vehicle"] = rig.vehicle.value
+    nh = rig.nonholonomic
+    if nh != type(nh)():
+        out["nonholonomic"] = {
+            **({} if nh.enabled is None else {"enabled": bool(nh.enabled)}),
+            "sigma_m_s": [float(x) for x in nh.sigma],
+            "lever_arm_m": _l(nh.lever_arm),
+            "robust": {"loss": nh.robust.kind.value, "threshold": nh.robust.threshold},
+        }
     ia = rig.initial_attitude
     if ia is not None:
         if ia.has_tilt:

@@ -85,13 +85,23 @@ def multirotor_attitude(enu_a: Array3, yaw: FloatArray, gravity: float) -> Float
 
 
 def _finish(
-    t: FloatArray, v: Array3, yaw: FloatArray, noise: MultirotorNoise, rng: np.random.Generator, kind: str
+    t: FloatArray,
+    v: Array3,
+    yaw: FloatArray,
+    noise: MultirotorNoise,
+    rng: np.random.Generator,
+    kind: str,
+    *,
+    R: FloatArray | None = None,
+    vehicle: VehicleKind = VehicleKind.MULTIROTOR,
 ) -> MultirotorFlight:
+    """IMU from the attitude (a multirotor's thrust attitude unless ``R`` is given) and velocity, GNSS, rig."""
     lat = ORIGIN[0] * DEG
     g = normal_gravity(lat, ORIGIN[2])
     w_ie = earth_rate_enu(lat)
     a = np.gradient(v, t, axis=0)
-    R = multirotor_attitude(a, yaw, g)
+    if R is None:
+        R = multirotor_attitude(a, yaw, g)
     truth = imu_from_attitude_velocity(t, np.zeros(3), v, R, g, w_ie)
     n = len(t)
     dt = 1.0 / noise.imu_rate_hz
@@ -126,11 +136,12 @@ def _finish(
             sigma_pos=(float(sp[0]), float(sp[1]), float(sp[2])),
             sigma_vel=(noise.gnss_sigma_vel,) * 3,
         ),
-        vehicle=VehicleKind.MULTIROTOR,
+        vehicle=vehicle,
     )
     ah = np.linalg.norm(a[:, :2], axis=1)
     t_acc = float(t[np.argmax(ah > 0.2)]) if (ah > 0.2).any() else float("nan")
-    flight = Flight(imu=imu, gnss=gnss, meta={"source": f"simulated multirotor ({kind})"})
+    what = "multirotor" if vehicle is VehicleKind.MULTIROTOR else vehicle.value.replace("_", " ") + " vehicle"
+    flight = Flight(imu=imu, gnss=gnss, meta={"source": f"simulated {what} ({kind})"})
     return MultirotorFlight(flight=flight, rig=rig, truth=truth, t_accel_s=t_acc, kind=kind)
 
 

@@ -33,6 +33,7 @@ from fgnav._typing import Array3, FloatArray
 from fgnav.core.state import NavStates
 from fgnav.models.base import Linearized
 from fgnav.models.gnss import GnssPositionModel, GnssPositionShifted, GnssVelocityModel, GnssVelocityShifted
+from fgnav.models.nhc import NonHolonomicModel
 from fgnav.models.station import StationAerModel, channel_jacobian
 from fgnav.rig import LossKind, RobustLoss
 
@@ -560,6 +561,33 @@ class GnssVelocityBlock(ModelBlock):
             J_l = GnssVelocityModel(lever, self.omega_body).jacobian_lever(x)
             extra.append(ExtraColumns(np.full(len(x), self.l_key, np.uint64), J_l))
         return model.linearize(x), x, extra
+
+    def losses(self) -> list[tuple[RobustLoss | None, np.ndarray]]:
+        """One loss for all rows."""
+        return [(self.loss, np.ones(len(self.x_keys), bool))]
+
+
+@dataclass
+class NonHolonomicBlock(ModelBlock):
+    """Non-holonomic rows of a wheeled vehicle, one per node: ``S (R^T v + w x l)``, measured 0.
+
+    Attributes:
+        lever: (3,) the no-slip point from the IMU, FLU [m].
+        omega_body: (M, 3) body rate relative to ENU at each node (gyro-measured) [rad/s].
+        loss: robust loss (slides, skids).
+    """
+
+    lever: FloatArray = field(default_factory=lambda: np.zeros(3))
+    omega_body: Array3 = field(default_factory=lambda: np.zeros((0, 3)))
+    loss: RobustLoss | None = None
+    shared_fields: ClassVar[tuple[str, ...]] = ("lever",)
+
+    groups: tuple[slice, ...] = field(default=(slice(0, 2),), init=False)
+
+    def evaluate(self, values: gtsam.Values) -> tuple[Linearized, NavStates, list[ExtraColumns]]:
+        """Model :class:`~fgnav.models.nhc.NonHolonomicModel`."""
+        x = nav_states(values, self.x_keys, self.v_keys)
+        return NonHolonomicModel(self.lever, self.omega_body).linearize(x), x, []
 
     def losses(self) -> list[tuple[RobustLoss | None, np.ndarray]]:
         """One loss for all rows."""

@@ -373,6 +373,7 @@ def build_problem(
         calibration_states=opts.calibration_states,
         time_offsets=opts.time_offsets,
         time_drift=opts.time_drift,
+        nonholonomic=rig.uses_nonholonomic if opts.nonholonomic is None else opts.nonholonomic,
     )
     extra = extra_states(meas, opts)
     k0 = len(t) - 1 if backward else 0

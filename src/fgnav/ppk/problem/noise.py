@@ -13,7 +13,8 @@ group's redundancy). So ``s_k^2 <- s_k^2 q_k / r_k``, re-solve, repeat until the
 Groups: ``accel`` and ``gyro`` (the white noise densities of the IMU: the velocity/position block
 and the rotation block of each preintegrated factor, each whitened by its own covariance block),
 ``gnss_pos`` (the white part; the correlated part is scaled alike), ``gnss_vel``, and each
-station's ``<id>_range`` and ``<id>_angles``. The start priors, the zero-velocity updates, the
+station's ``<id>_range`` and ``<id>_angles``, and ``nhc`` (the non-holonomic constraint of a
+wheeled vehicle, both components, where it is applied). The start priors, the zero-velocity updates, the
 bias random walks and the GNSS error process are held fixed (they enter ``N``).
 
 The traces ``t_k`` are estimated without inverting ``N``: with ``z ~ N(0, I)`` over every whitened
@@ -117,7 +118,11 @@ def apply_noise_scale(rig: Rig, meas: Measurements, factors: Mapping[str, float]
         accelerometer_random_walk=rig.imu.accelerometer_random_walk * f.get("accel_bias", 1.0),
         gyroscope_random_walk=rig.imu.gyroscope_random_walk * f.get("gyro_bias", 1.0),
     )
-    rig2 = dataclasses.replace(rig, imu=imu)
+    nh = rig.nonholonomic
+    f_nhc = f.get("nhc", 1.0)
+    rig2 = dataclasses.replace(
+        rig, imu=imu, nonholonomic=dataclasses.replace(nh, sigma=(nh.sigma[0] * f_nhc, nh.sigma[1] * f_nhc))
+    )
     g = meas.gnss
     if g is not None:
         sp_ = f.get("gnss_pos", 1.0)
@@ -338,6 +343,9 @@ def _system_at(pb: Problem, values: gtsam.Values, state: Any, comps: _Components
                     sysm.add(jf, g)
 
     for block in blocks:
+        if rows.nhc is not None and type(block) is type(rows.nhc):
+            add_split(block, block.norms(values)[:, 0] <= thr_g, "nhc")
+            continue
         if block is rows.gauss_markov or not hasattr(block, "x_keys"):
             for jf in block.linearize(values):
                 sysm.add(jf, None)
@@ -506,6 +514,8 @@ def estimate_noise_scale(
         pb = build_problem(flight, rig, dataclasses.replace(base, noise_scale=factors))
         if factors is None:
             factors = {g: 1.0 for g in groups_of(pb.meas)}
+            if pb.rows.nhc is not None:
+                factors["nhc"] = 1.0
         state = pb.rows.new_state()
         K = pb.n_nodes
         graph, blocks = pb.factors(0, K - 1, 0, K - 2, [], state)

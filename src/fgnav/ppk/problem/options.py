@@ -56,6 +56,8 @@ class ProblemOptions:
         noise_estimation: estimate per-group sigma multipliers from the flight before solving
             (:mod:`fgnav.ppk.problem.noise`; ignored when ``noise_scale`` is given).
         noise_scale: sigma multipliers to apply (group -> factor, e.g. ``{"gnss_pos": 2.3}``), or None.
+        nonholonomic: the non-holonomic constraint of a wheeled vehicle (``rig.nonholonomic``;
+            None: as the rig says, which is on for ``vehicle: ground``).
         noise_estimation_span_s: the noise scale factors are estimated from the first this many
             seconds of the flight (None: all of it; the estimation re-solves the span several
             times, so its cost grows with the span, not with the flight).
@@ -83,6 +85,7 @@ class ProblemOptions:
     noise_estimation: bool = True
     noise_scale: Mapping[str, float] | None = None
     noise_estimation_span_s: float | None = 600.0
+    nonholonomic: bool | None = None
 
     def __post_init__(self) -> None:
         check_positive(

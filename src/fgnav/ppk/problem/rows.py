@@ -14,7 +14,7 @@ Gauss-Markov error states.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -26,6 +26,7 @@ from fgnav.ppk.factors.blocks import (
     GnssPositionBlock,
     GnssVelocityBlock,
     ModelBlock,
+    NonHolonomicBlock,
     StationBlock,
     TimeOffsetColumns,
 )
@@ -48,6 +49,8 @@ class AidingRows:
         node_gnss: (M,) node of each GNSS position row.
         node_vel: (V,) node of each GNSS velocity row.
         node_st: (S,) node of each station row.
+        nhc: the non-holonomic rows of a wheeled vehicle (one per node), or None.
+        node_nhc: (N,) node of each non-holonomic row.
     """
 
     gnss_pos: GnssPositionBlock | None
@@ -57,6 +60,8 @@ class AidingRows:
     node_gnss: np.ndarray
     node_vel: np.ndarray
     node_st: np.ndarray
+    nhc: NonHolonomicBlock | None = None
+    node_nhc: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
 
     def rows_on(self, nodes: np.ndarray, lo: int, hi: int) -> np.ndarray:
         """Indices (ascending) of the rows of ``nodes`` (one of the node arrays) on nodes ``lo..hi``.
@@ -88,6 +93,7 @@ class AidingRows:
                 self.node_st,
                 lambda m: {"active": np.column_stack([state.range_on[m], state.angle_on[m]])},
             ),
+            (self.nhc, self.node_nhc, lambda m: {}),
         )
         for block, nodes, extra in parts:
             if block is None:
@@ -99,7 +105,7 @@ class AidingRows:
 
     def blocks_for(self, state: RobustState) -> list[Any]:
         """Every block of the flight with ``state``'s flags, and the Gauss-Markov process (batch smoother)."""
-        hi = int(max([n.max(initial=-1) for n in (self.node_gnss, self.node_vel, self.node_st)]))
+        hi = int(max([n.max(initial=-1) for n in (self.node_gnss, self.node_vel, self.node_st, self.node_nhc)]))
         out = self.select(0, max(hi, 0), state)
         if self.gauss_markov is not None:
             out.append(self.gauss_markov)
@@ -124,6 +130,7 @@ def build_rows(
     calibration_states: bool = False,
     time_offsets: bool = False,
     time_drift: bool = False,
+    nonholonomic: bool = False,
 ) -> AidingRows:
     """Build the aiding rows of the flight.
 
@@ -140,6 +147,7 @@ def build_rows(
         calibration_states: station rows carry the calibration-leftover state ``C(i)`` of their station.
         time_offsets: every aiding sensor's rows carry its time-offset state ``T(j)``.
         time_drift: the time-offset states hold a drift too (rate from the mid-flight epoch).
+        nonholonomic: add the rig's non-holonomic rows (a wheeled vehicle), one per node.
     """
     t_mid = 0.5 * float(t_nodes[0] + t_nodes[-1])
     t_dim = 2 if time_drift else 1
@@ -264,7 +272,26 @@ def build_rows(
         )
         if calibration_states and not stations.c_mask.any():
             stations.c_keys = None
+    nhc = None
+    node_nhc = np.zeros(0, int)
+    if nonholonomic:
+        nh = rig.nonholonomic
+        node_nhc = np.arange(len(t_nodes))
+        k_imu = imu.interval_index(t_nodes)
+        w_nodes = imu.gyro_body[k_imu] - np.einsum("nji,j->ni", R_nodes, env.omega_ie_enu)
+        nhc = NonHolonomicBlock(
+            x_keys=x_keys(node_nhc),
+            v_keys=v_keys(node_nhc),
+            z=np.zeros((len(node_nhc), 2)),
+            sigma=np.tile(np.array(nh.sigma, float), (len(node_nhc), 1)),
+            source=node_nhc,
+            lever=np.array(nh.lever_arm, float),
+            omega_body=w_nodes,
+            loss=nh.robust,
+        )
     return AidingRows(
+        nhc=nhc,
+        node_nhc=node_nhc,
         gnss_pos=pos,
         gnss_vel=vel,
         stations=stations,
