@@ -223,3 +223,30 @@ def test_paper_flight_with_its_exact_rig_keeps_the_imu_factor_near_one() -> None
     assert ns.redundancy["accel"] > 100
     for g in ("accel", "gnss_pos", "gnss_vel", "laser1_range", "laser1_angles", "radar1_range", "radar1_angles"):
         assert ns.factors[g] == pytest.approx(1.0, abs=0.12), (g, ns.factors[g])
+
+
+def test_flight_ending_in_a_long_gnss_outage_keeps_the_imu_factor_near_one() -> None:
+    """The IMU chain after the last fix has no redundancy: it must not enter the estimation.
+
+    A flight (here the estimation span) that ends inside a long GNSS outage is dead reckoning there,
+    hundreds of metres from its initial values; the optimizer had not converged on it within its
+    iterations and the Helmert step read the misfit as accelerometer noise (x6.6 on the 600 s
+    outage of the robustness benchmark, every sigma of the solution too large)."""
+    from fgnav.ppk.problem.noise import aided_head
+    from fgnav.sim import PaperScenario, simulate_paper_flight
+
+    sim = simulate_paper_flight(
+        PaperScenario(seed=2024, duration_s=500.0, laser=False, radar=False, gnss_outages=((150.0, 400.0),))
+    )
+    fs = sim.flight.typed()
+    cut = aided_head(fs)
+    assert fs.gnss is not None and cut.gnss is not None
+    t_imu = fs.t_s(cut.imu.stamp_ns)
+    assert len(cut.gnss) == len(fs.gnss)
+    assert t_imu[-1] == pytest.approx(fs.t_s(fs.gnss.stamp_ns)[-1] + 1.0, abs=0.02)
+    assert aided_head(cut) is cut  # nothing unaided left to cut
+    ns = estimate_noise_scale(fs, sim.rig, BatchOptions())
+    assert ns.converged
+    for g in ("accel", "gnss_pos", "gnss_vel"):
+        assert ns.factors[g] == pytest.approx(1.0, abs=0.12), (g, ns.factors[g])
+    assert any("after the last position aiding" in n for n in ns.notes)

@@ -492,6 +492,9 @@ def estimate_noise_scale(
     span = opts.noise_estimation_span_s
     full = float(flight.imu.stamp_ns[-1] - flight.imu.stamp_ns[0]) * 1e-9
     flight = head(flight, span) if span is not None else flight
+    cut = float(flight.imu.stamp_ns[-1] - flight.imu.stamp_ns[0]) * 1e-9
+    flight = aided_head(flight)
+    used = float(flight.imu.stamp_ns[-1] - flight.imu.stamp_ns[0]) * 1e-9
     base = dataclasses.replace(opts, noise_estimation=False, noise_scale=None, second_stage=False, lm=LmParams())
     factors: dict[str, float] | None = None
     values = None
@@ -551,13 +554,38 @@ def estimate_noise_scale(
     for g, v in factors.items():
         if v in (MIN_FACTOR, MAX_FACTOR):
             notes.append(f"noise scale: {g} at the bound x{v:g}: the rig or the data of {g} is broken")
-    if span is not None and full > span:
+    if used < cut - 1.0:
+        notes.append(
+            f"noise scale: estimated from the first {used:.0f} s of the {full:.0f} s flight "
+            f"(the {cut - used:.0f} s after the last position aiding have no redundancy)"
+        )
+    elif span is not None and full > span:
         notes.append(f"noise scale: estimated from the first {span:g} s of the {full:.0f} s flight")
     out = NoiseScale(
         factors=factors, redundancy=red, rows=nrows, iterations=it, converged=converged, notes=tuple(notes)
     )
     logger.info("%s", out.summary())
     return out
+
+
+def aided_head(flight: FlightStreams, margin_s: float = 1.0) -> FlightStreams:
+    """The flight up to ``margin_s`` after its last position aiding (GNSS fix or station epoch).
+
+    Past the last aiding the IMU chain is free: each preintegrated factor brings as many rows as
+    the keyframe it adds has states, so that tail has no redundancy for any group, and a long one
+    (a flight, or an estimation span, that ends inside a GNSS outage) is dead reckoning hundreds of
+    metres from its initial values, which the optimizer needs many more iterations to reach: the
+    Helmert step at a solution not yet converged there reads the remaining misfit as IMU noise
+    (the 600 s outage of ``benchmarks/robustness.py``: accelerometer x6.6). Without any aiding the
+    flight is returned as it is.
+    """
+    from fgnav.core.streams import head
+
+    ends = [int(s.stamp_ns[-1]) for s in (flight.gnss, *flight.tracks.values()) if s is not None and len(s.stamp_ns)]
+    if not ends:
+        return flight
+    t0 = int(flight.imu.stamp_ns[0])
+    return head(flight, max(max(ends) - t0, 0) * 1e-9 + margin_s)
 
 
 MAX_WHITE_AUTOCORRELATION = 0.5
