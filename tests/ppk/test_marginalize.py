@@ -6,6 +6,7 @@ import gtsam
 import numpy as np
 import pytest
 
+from fgnav.core.state import NavStates
 from fgnav.ppk.marginalize import marginal_prior, marginalize_linear
 
 A = gtsam.symbol_shorthand.A
@@ -109,3 +110,34 @@ def test_marginalize_linear_is_the_schur_complement(rng: np.random.Generator) ->
     np.testing.assert_allclose(H2, schur, rtol=1e-9, atol=1e-9)
     eta_s = eta[d:] - H[d:, :d] @ np.linalg.solve(H[:d, :d], eta[:d])
     np.testing.assert_allclose(eta2, eta_s, rtol=1e-9, atol=1e-9)
+
+
+def test_pinv_psd_keeps_a_large_variance_next_to_a_stiff_bias(rng: np.random.Generator) -> None:
+    """A navigation state after a long GNSS outage: a gyro bias known to 2e-5 rad/s (information
+    ~1e10) beside a position known to 1 km (1e-6). Floored at 1e-14 of the raw matrix's largest
+    eigenvalue, the inverse capped every position sigma at ~135 m in the 600 s outage of the
+    robustness benchmark; the unit-diagonal scaling keeps the inverse exact."""
+    from fgnav.ppk.fusion import PassEstimate, information
+    from fgnav.ppk.marginalize import pinv_psd
+
+    sig = np.array([1e-3] * 3 + [1e3] * 3 + [5.0] * 3 + [1e-4] * 3 + [2e-5] * 3)  # [dtheta, dp, dv, b_a, b_g]
+    L = np.tril(rng.normal(0, 0.3, (15, 15)), -1) + np.eye(15)
+    Rc = L @ L.T
+    Rc /= np.sqrt(np.outer(np.diag(Rc), np.diag(Rc)))  # a correlation matrix (condition ~1e2)
+    C = Rc * np.outer(sig, sig)
+    info = np.linalg.inv(C)
+    info = 0.5 * (info + info.T)
+    got = pinv_psd(info[None])[0]
+    np.testing.assert_allclose(np.sqrt(np.diag(got)), sig, rtol=1e-6)
+    np.testing.assert_allclose(got / np.outer(sig, sig), Rc, atol=1e-6)
+    # the fusion's information of a covariance goes through the same inverse
+    n = 2
+    est = PassEstimate(
+        NavStates(np.tile(np.eye(3), (n, 1, 1)), np.zeros((n, 3)), np.zeros((n, 3))), np.zeros((n, 6)), np.stack([C, C])
+    )
+    I_back = information(est)
+    np.testing.assert_allclose(np.linalg.inv(I_back[1]) / np.outer(sig, sig), Rc, atol=1e-6)
+    # a direction no factor constrains still comes out huge, not as a failure
+    z = info.copy()
+    z[3, :], z[:, 3] = 0.0, 0.0
+    assert np.all(np.isfinite(pinv_psd(z[None]))) and pinv_psd(z[None])[0][3, 3] > 1e10

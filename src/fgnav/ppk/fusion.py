@@ -59,6 +59,7 @@ from fgnav.core.masks import true_runs
 from fgnav.core.state import NavStates
 from fgnav.frames import log_so3, matrix2rpy
 from fgnav.io.trajectory import Trajectory
+from fgnav.ppk.marginalize import pinv_psd
 
 logger = logging.getLogger(__name__)
 
@@ -379,11 +380,8 @@ def information(est: PassEstimate) -> FloatArray:
 
 
 def _inv_psd(M: FloatArray) -> FloatArray:
-    """Inverses of (K, n, n) symmetric positive semi-definite matrices (eigenvalues floored at 1e-14 of the largest)."""
-    lam, U = np.linalg.eigh(0.5 * (M + np.swapaxes(M, 1, 2)))
-    floor = np.maximum(lam.max(axis=1, keepdims=True), 1e-280) * 1e-14
-    out: FloatArray = np.einsum("nij,nj,nkj->nik", U, 1.0 / np.maximum(lam, floor), U)
-    return out
+    """Inverses of (K, n, n) symmetric positive semi-definite matrices (:func:`fgnav.ppk.marginalize.pinv_psd`)."""
+    return pinv_psd(0.5 * (M + np.swapaxes(M, 1, 2)))
 
 
 @dataclass(frozen=True)

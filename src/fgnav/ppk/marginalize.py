@@ -195,10 +195,23 @@ def marginals_from_hessians(
 
 
 def pinv_psd(M: FloatArray) -> FloatArray:
-    """Pseudo-inverses of symmetric PSD matrices (n, d, d): eigenvalues floored at 1e-14 of each one's largest."""
-    lam, U = np.linalg.eigh(M)
+    """Pseudo-inverses of symmetric PSD matrices (n, d, d), robust to poor conditioning.
+
+    Each matrix is first scaled to a unit diagonal (``S M S``, ``S = diag(M)^-1/2``; a zero diagonal
+    stays unscaled), then inverted through its eigen-decomposition with the eigenvalues floored at
+    1e-14 of the largest. The scaling matters: a navigation state's information spans ~1e14
+    between its axes by units alone (a gyro bias known to 1e-5 rad/s: 1e10; a position 135 m off
+    after a long GNSS outage: 5e-5), and a floor relative to the largest eigenvalue of the raw
+    matrix would cap every position sigma at ~135 m there. After the scaling the floor only
+    touches directions that are near-singular as combinations of the axes, whatever their units.
+    """
+    d = np.einsum("...ii->...i", M)
+    s = np.where(d > 0, 1.0 / np.sqrt(np.where(d > 0, d, 1.0)), 1.0)
+    Ms = M * s[..., :, None] * s[..., None, :]
+    lam, U = np.linalg.eigh(Ms)
     floor = np.maximum(lam.max(axis=-1, initial=0.0), 1e-300) * 1e-14
-    out: FloatArray = (U / np.maximum(lam, floor[..., None])[..., None, :]) @ np.swapaxes(U, -1, -2)
+    inv: FloatArray = (U / np.maximum(lam, floor[..., None])[..., None, :]) @ np.swapaxes(U, -1, -2)
+    out: FloatArray = inv * s[..., :, None] * s[..., None, :]
     return out
 
 
