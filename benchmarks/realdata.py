@@ -9,6 +9,12 @@ record at 1 Hz with a few cm of white noise and a 10 s gap in the middle, the IM
 body frame, angular rate converted from deg/s, the rig from the DOT datasheet
 (``examples/rigs/ansfl_xsens_dot.yaml``), zero lever arm. The flight record is also the truth (it is
 the same DJI solution the GNSS is made from, so only the gap and the noise make it a test).
+The dataset says IMU and record are time-aligned, but the alignment is one per recording session
+and off by up to 0.7 s: the DOT angular rate against the record's attitude rate is late by
++0.42 s on ``Horizontal/path_11`` (all four DOTs, constant over the segment), 0.00 s on
+``Vertical/path_1`` (``docs/calibration.md``, "A misaligned IMU clock"). :func:`ansfl_timed_rig`
+is what a user does about it: ``fgnav calib time --into-imu``, written only when the flight
+determines it.
 
 RTKLIB car drive (``rtklibexplorer_GNSS_IMU/drive_0708``, SOURCES.md section 6): 100 Hz MEMS IMU
 and 4 Hz RTK; :func:`rtklib_drive` reads it, :func:`rtklib_gnss_split` decimates the fixes to 1 Hz
@@ -22,6 +28,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -30,6 +37,9 @@ from fgnav.frames import enu2geodetic, geodetic2enu
 from fgnav.io.flight import Flight
 from fgnav.io.trajectory import Trajectory
 from fgnav.rig import Rig
+
+if TYPE_CHECKING:
+    from fgnav.ppk.refine import TimeOffsets
 
 HAIFA = (32.8256829718786, 34.9559595644856, 10.1942341)
 """Origin for the NED of the segments without lat/lon (the StraightLine record's first fix)."""
@@ -76,6 +86,28 @@ def rtklib_rig(noise_factor: float = 3.0, imu_offset_s: float | None = None) -> 
         time_offset_s=rig.imu.time_offset_s if imu_offset_s is None else imu_offset_s,
     )
     return dataclasses.replace(rig, imu=imu)
+
+
+def ansfl_timed_rig(flight: Flight, rig: Rig) -> tuple[Rig, TimeOffsets]:
+    """The rig with the IMU time offset of ``fgnav calib time --into-imu``, if the flight determines it.
+
+    The offset is estimated from the flight's own GNSS (:func:`fgnav.ppk.refine.estimate_time_offsets`)
+    and written as ``imu.time_offset_s`` only when it is reported determined and converged (no
+    warning); otherwise the rig is returned unchanged (a straight constant-speed flight leaves the
+    offset unobservable, and the estimate wanders).
+
+    Returns:
+        ``(rig, estimate)``.
+    """
+    import dataclasses
+
+    from fgnav.ppk.refine import estimate_time_offsets
+
+    est = estimate_time_offsets(flight, rig)
+    if not est.observed.get("gnss", False) or est.warnings:
+        return rig, est
+    imu = dataclasses.replace(rig.imu, time_offset_s=est.imu_offset_s(rig))
+    return dataclasses.replace(rig, imu=imu), est
 
 
 @dataclass(frozen=True)

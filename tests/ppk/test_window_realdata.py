@@ -4,9 +4,11 @@
 
 The ansfl DJI Phantom 4 segments (``../shared/data/ansfl_quadrotor_mimu``), built as a new user
 would (``benchmarks/realdata.py``): GNSS from the flight record at 1 Hz with a few cm of noise and
-a 10 s gap, the IMU axes as the body frame, the Xsens DOT datasheet rig. The default method must
-not fail, must stay within 1.2x of ``batch``, and within 5 cm RMS (GNSS on) and 0.3 m RMS (gap)
-horizontally against the flight record.
+a 10 s gap, the IMU axes as the body frame, the Xsens DOT datasheet rig, and the IMU time offset of
+``fgnav calib time --into-imu`` where the flight determines it (``ansfl_timed_rig``: the dataset's
+IMU-to-record alignment is off by 0.42 s on ``Horizontal/path_11``, docs/calibration.md). The
+default method must not fail, must stay within 1.2x of ``batch``, and within 5 cm RMS (GNSS on)
+and 0.3 m RMS (gap) horizontally against the flight record.
 """
 
 from __future__ import annotations
@@ -28,10 +30,15 @@ def _rms(x: np.ndarray) -> float:
 
 @pytest.mark.parametrize(("segment", "imu"), CASES)
 def test_default_method_on_ansfl_segments(shared_data: Path, segment: str, imu: int) -> None:
-    from realdata import RIGS, ansfl_flight, horizontal_errors
+    from realdata import RIGS, ansfl_flight, ansfl_timed_rig, horizontal_errors
 
     af = ansfl_flight(shared_data, segment, imu)
-    rig = load_rig(RIGS / "ansfl_xsens_dot.yaml")
+    rig, est = ansfl_timed_rig(af.flight, load_rig(RIGS / "ansfl_xsens_dot.yaml"))
+    if segment.startswith("Horizontal"):
+        # the periodic sideways flight determines the offset (0.465 +- 0.004 s on IMU_1); without it
+        # batch and combined are 1.3-1.4 m off with the GNSS on
+        assert est.observed["gnss"] and not est.warnings, est
+        assert 0.3 < -rig.imu.time_offset_s < 0.6, est.offset_s
     out = {}
     for method in ("batch", "combined"):
         sol = ppk.solve(af.flight, rig, method=method)
@@ -40,9 +47,5 @@ def test_default_method_on_ansfl_segments(shared_data: Path, segment: str, imu: 
         out[method] = (_rms(e[~gap]), _rms(e[gap]))
     (b_on, b_gap), (c_on, c_gap) = out["batch"], out["combined"]
     assert c_on <= 1.2 * b_on and c_gap <= 1.2 * b_gap, out
-    if segment.startswith("Horizontal"):
-        # the sideways flight: the batch smoother is 1.4 m off too (the in-motion alignment, worked
-        # on separately); the default method must still equal it, checked above
-        pytest.xfail(f"Horizontal/path_11: batch itself is {b_on:.2f} m RMS (alignment)")
     assert c_on <= 0.05, out
     assert c_gap <= 0.3, out
