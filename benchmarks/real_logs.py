@@ -191,7 +191,7 @@ def cases(data: Path, tmp: Path, groups: set[str]) -> list[Case]:
                 )
             )
     if "ansfl" in groups:
-        from realdata import ANSFL_SEGMENTS, ansfl_flight
+        from realdata import ANSFL_SEGMENTS, ansfl_flight, ansfl_timed_rig
 
         for seg in ANSFL_SEGMENTS:
             if not (data / "ansfl_quadrotor_mimu" / seg).exists():
@@ -199,16 +199,26 @@ def cases(data: Path, tmp: Path, groups: set[str]) -> list[Case]:
             af = ansfl_flight(data, seg)
             folder = tmp / ("ansfl_" + seg.replace("/", "_"))
             write_flight_csv(af.flight, folder)
-            out.append(
-                Case(
-                    f"ansfl DJI Phantom 4 + Xsens DOT, {seg} (GNSS from the flight record, 1 Hz, 10 s gap)",
-                    folder,
-                    RIGS / "ansfl_xsens_dot.yaml",
-                    "ansfl",
-                    ref_gnss=af.flight.gnss,
-                    truth=(af.truth_t_s, af.truth_enu, np.radians(af.truth_yaw_deg), af.origin),
+            title = f"ansfl DJI Phantom 4 + Xsens DOT, {seg} (GNSS from the flight record, 1 Hz, 10 s gap)"
+            truth = (af.truth_t_s, af.truth_enu, np.radians(af.truth_yaw_deg), af.origin)
+            rig_path = RIGS / "ansfl_xsens_dot.yaml"
+            out.append(Case(title, folder, rig_path, "ansfl", ref_gnss=af.flight.gnss, truth=truth))
+            # the same with the IMU offset of `fgnav calib time --into-imu` where the flight
+            # determines it (the dataset's IMU-to-record alignment is off by 0.42 s on path_11)
+            timed, est = ansfl_timed_rig(af.flight, load_rig(rig_path))
+            if timed.imu.time_offset_s != 0.0:
+                name = f"ansfl_{seg.replace('/', '_')}_calib_time.yaml"
+                how = f"imu.time_offset_s {timed.imu.time_offset_s:+.3f} s from `fgnav calib time --into-imu`"
+                out.append(
+                    Case(
+                        f"{title[:-1]}; {how}, 1-sigma {est.sigma_s['gnss'] * 1e3:.1f} ms)",
+                        folder,
+                        save_rig(timed, tmp / name),
+                        "ansfl",
+                        ref_gnss=af.flight.gnss,
+                        truth=truth,
+                    )
                 )
-            )
     return out
 
 
