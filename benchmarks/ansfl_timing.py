@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -95,8 +96,37 @@ def _gyro_fit(
     return ratio, mount, resid, rms_rec, axes, int(turn.sum())
 
 
-def segment_report(folder: Path, imu: int) -> str:
-    """The figures of one DOT on one segment, as one text block."""
+@dataclass(frozen=True)
+class DotTiming:
+    """The figures of one DOT on one segment (see the module docstring).
+
+    Attributes:
+        lag_s: DOT stamps late by [s]; cc, cc_at_0: correlation at the lag and at 0 s.
+        window_lags_s: the lag per 10 s window [s].
+        repeated, skipped: stamp quirks.
+        ratio, residual_deg, rms_deg, mount_rpy_deg, axes: gyro fit after the shift.
+        ratio_at_0, residual_at_0_deg: the same fit without the shift.
+        spans: 0.5 s spans turning more than 5 deg.
+    """
+
+    lag_s: float
+    cc: float
+    cc_at_0: float
+    window_lags_s: tuple[float, ...]
+    repeated: int
+    skipped: int
+    ratio: float
+    residual_deg: float
+    rms_deg: float
+    mount_rpy_deg: tuple[float, float, float]
+    axes: tuple[str, ...]
+    spans: int
+    ratio_at_0: float
+    residual_at_0_deg: float
+
+
+def dot_timing(folder: Path, imu: int) -> DotTiming:
+    """Lag and gyro fit of ``IMU_{imu}.csv`` against the ``GT.csv`` of a segment folder."""
     t_rec, rec = _record(folder)
     t, w, repeated, skipped = _dot(folder / f"IMU_{imu}.csv")
     end = min(t[-1], t_rec[-1])
@@ -109,18 +139,39 @@ def segment_report(folder: Path, imu: int) -> str:
     windows = []
     for a in np.arange(tq[0], tq[-1] - 10.0 + 1e-9, 10.0):
         m = (tq >= a) & (tq < a + 10.0)
-        lw, cw, _ = _lag(tq[m], rate_rec[m], t, w_mag)
-        windows.append(f"{lw:+.3f}")
+        windows.append(_lag(tq[m], rate_rec[m], t, w_mag)[0])
     ratio, mount, resid, rms_rec, axes, n_turn = _gyro_fit(t, w, lag, rec, t_rec[0], end)
     ratio0, _, resid0, _, _, _ = _gyro_fit(t, w, 0.0, rec, t_rec[0], end)
-    rpy = mount.as_euler("xyz", degrees=True)
+    r, p, y = (float(x) for x in mount.as_euler("xyz", degrees=True))
+    return DotTiming(
+        lag,
+        cc,
+        cc0,
+        tuple(windows),
+        repeated,
+        skipped,
+        ratio,
+        resid,
+        rms_rec,
+        (r, p, y),
+        tuple(axes),
+        n_turn,
+        ratio0,
+        resid0,
+    )
+
+
+def segment_report(folder: Path, imu: int) -> str:
+    """The figures of one DOT on one segment, as one text block."""
+    d = dot_timing(folder, imu)
+    rpy = d.mount_rpy_deg
     return (
-        f"{folder.parent.name}/{folder.name} IMU_{imu}: DOT late by {lag:+.3f} s (cc {cc:.3f}; at 0 s: {cc0:.3f}); "
-        f"per 10 s: {' '.join(windows)}\n"
-        f"  stamps: {repeated} repeated, {skipped} skipped; gyro/record angle over {SPAN_S} s: {ratio:.3f} "
-        f"({n_turn} spans > 5 deg); DOT->body roll/pitch/yaw {rpy[0]:+.1f}/{rpy[1]:+.1f}/{rpy[2]:+.1f} deg, "
-        f"residual {resid:.2f} deg rms of {rms_rec:.2f}; body axis gain/corr: {', '.join(axes)}\n"
-        f"  unshifted (0 s): gyro/record angle {ratio0:.3f}, residual {resid0:.2f} deg rms"
+        f"{folder.parent.name}/{folder.name} IMU_{imu}: DOT late by {d.lag_s:+.3f} s (cc {d.cc:.3f}; "
+        f"at 0 s: {d.cc_at_0:.3f}); per 10 s: {' '.join(f'{x:+.3f}' for x in d.window_lags_s)}\n"
+        f"  stamps: {d.repeated} repeated, {d.skipped} skipped; gyro/record angle over {SPAN_S} s: {d.ratio:.3f} "
+        f"({d.spans} spans > 5 deg); DOT->body roll/pitch/yaw {rpy[0]:+.1f}/{rpy[1]:+.1f}/{rpy[2]:+.1f} deg, "
+        f"residual {d.residual_deg:.2f} deg rms of {d.rms_deg:.2f}; body axis gain/corr: {', '.join(d.axes)}\n"
+        f"  unshifted (0 s): gyro/record angle {d.ratio_at_0:.3f}, residual {d.residual_at_0_deg:.2f} deg rms"
     )
 
 

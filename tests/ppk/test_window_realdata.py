@@ -49,3 +49,21 @@ def test_default_method_on_ansfl_segments(shared_data: Path, segment: str, imu: 
     assert c_on <= 1.2 * b_on and c_gap <= 1.2 * b_gap, out
     assert c_on <= 0.05, out
     assert c_gap <= 0.3, out
+
+
+def test_path_11_misfit_is_the_imu_clock(shared_data: Path) -> None:
+    """Why path_11 needed the offset, measured without the solver (``benchmarks/ansfl_timing.py``).
+
+    The DOT is 0.42 s late against the record's attitude, and with that shift its gyro matches the
+    record's rotation (no scale or axis error); Vertical/path_1 has no such lag.
+    """
+    from ansfl_timing import dot_timing
+
+    root = shared_data / "ansfl_quadrotor_mimu"
+    h = dot_timing(root / "Horizontal" / "path_11", 1)
+    assert 0.40 <= h.lag_s <= 0.44 and h.cc > 0.98 and abs(h.cc_at_0) < 0.2, h
+    assert max(h.window_lags_s) - min(h.window_lags_s) <= 0.01, h  # constant: no drift, no lost samples
+    assert abs(h.ratio - 1.0) < 0.01 and h.residual_deg < 0.1 * h.rms_deg, h
+    assert h.ratio_at_0 < 0.7 and h.residual_at_0_deg > 0.8 * h.rms_deg, h
+    v = dot_timing(root / "Vertical" / "path_1", 1)
+    assert abs(v.lag_s) <= 0.02 and abs(v.ratio - 1.0) < 0.01, v
