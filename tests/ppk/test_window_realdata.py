@@ -4,9 +4,11 @@
 
 The ansfl DJI Phantom 4 segments (``../shared/data/ansfl_quadrotor_mimu``), built as a new user
 would (``benchmarks/realdata.py``): GNSS from the flight record at 1 Hz with a few cm of noise and
-a 10 s gap, the IMU axes as the body frame, the Xsens DOT datasheet rig. The default method must
-not fail, must stay within 1.2x of ``batch``, and within 5 cm RMS (GNSS on) and 0.3 m RMS (gap)
-horizontally against the flight record.
+a 10 s gap, the IMU axes as the body frame, the Xsens DOT datasheet rig, and the IMU time offset of
+``fgnav calib time --into-imu`` where the flight determines it (``ansfl_timed_rig``: the dataset's
+IMU-to-record alignment is off by 0.42 s on ``Horizontal/path_11``, docs/calibration.md). The
+default method must not fail, must stay within 1.2x of ``batch``, and within 5 cm RMS (GNSS on)
+and 0.3 m RMS (gap) horizontally against the flight record.
 """
 
 from __future__ import annotations
@@ -28,10 +30,15 @@ def _rms(x: np.ndarray) -> float:
 
 @pytest.mark.parametrize(("segment", "imu"), CASES)
 def test_default_method_on_ansfl_segments(shared_data: Path, segment: str, imu: int) -> None:
-    from realdata import RIGS, ansfl_flight, horizontal_errors
+    from realdata import RIGS, ansfl_flight, ansfl_timed_rig, horizontal_errors
 
     af = ansfl_flight(shared_data, segment, imu)
-    rig = load_rig(RIGS / "ansfl_xsens_dot.yaml")
+    rig, est = ansfl_timed_rig(af.flight, load_rig(RIGS / "ansfl_xsens_dot.yaml"))
+    if segment.startswith("Horizontal"):
+        # the periodic sideways flight determines the offset (0.465 +- 0.004 s on IMU_1); without it
+        # batch and combined are 1.3-1.4 m off with the GNSS on
+        assert est.observed["gnss"] and not est.warnings, est
+        assert 0.3 < -rig.imu.time_offset_s < 0.6, est.offset_s
     out = {}
     for method in ("batch", "combined"):
         sol = ppk.solve(af.flight, rig, method=method)
@@ -40,9 +47,23 @@ def test_default_method_on_ansfl_segments(shared_data: Path, segment: str, imu: 
         out[method] = (_rms(e[~gap]), _rms(e[gap]))
     (b_on, b_gap), (c_on, c_gap) = out["batch"], out["combined"]
     assert c_on <= 1.2 * b_on and c_gap <= 1.2 * b_gap, out
-    if segment.startswith("Horizontal"):
-        # the sideways flight: the batch smoother is 1.4 m off too (the in-motion alignment, worked
-        # on separately); the default method must still equal it, checked above
-        pytest.xfail(f"Horizontal/path_11: batch itself is {b_on:.2f} m RMS (alignment)")
     assert c_on <= 0.05, out
     assert c_gap <= 0.3, out
+
+
+def test_path_11_misfit_is_the_imu_clock(shared_data: Path) -> None:
+    """Why path_11 needed the offset, measured without the solver (``benchmarks/ansfl_timing.py``).
+
+    The DOT is 0.42 s late against the record's attitude, and with that shift its gyro matches the
+    record's rotation (no scale or axis error); Vertical/path_1 has no such lag.
+    """
+    from ansfl_timing import dot_timing
+
+    root = shared_data / "ansfl_quadrotor_mimu"
+    h = dot_timing(root / "Horizontal" / "path_11", 1)
+    assert 0.40 <= h.lag_s <= 0.44 and h.cc > 0.98 and abs(h.cc_at_0) < 0.2, h
+    assert max(h.window_lags_s) - min(h.window_lags_s) <= 0.01, h  # constant: no drift, no lost samples
+    assert abs(h.ratio - 1.0) < 0.01 and h.residual_deg < 0.1 * h.rms_deg, h
+    assert h.ratio_at_0 < 0.7 and h.residual_at_0_deg > 0.8 * h.rms_deg, h
+    v = dot_timing(root / "Vertical" / "path_1", 1)
+    assert abs(v.lag_s) <= 0.02 and abs(v.ratio - 1.0) < 0.01, v
