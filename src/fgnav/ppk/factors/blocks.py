@@ -582,7 +582,8 @@ class NonHolonomicBlock(ModelBlock):
     loss: RobustLoss | None = None
     shared_fields: ClassVar[tuple[str, ...]] = ("lever",)
 
-    groups: tuple[slice, ...] = field(default=(slice(0, 2),), init=False)
+    groups: tuple[slice, ...] = field(default=(slice(0, 1), slice(1, 2)), init=False)
+    """Lateral and vertical, robustified apart (a slide is not a bump)."""
 
     def evaluate(self, values: gtsam.Values) -> tuple[Linearized, NavStates, list[ExtraColumns]]:
         """Model :class:`~fgnav.models.nhc.NonHolonomicModel`."""

@@ -13,9 +13,9 @@ group's redundancy). So ``s_k^2 <- s_k^2 q_k / r_k``, re-solve, repeat until the
 Groups: ``accel`` and ``gyro`` (the white noise densities of the IMU: the velocity/position block
 and the rotation block of each preintegrated factor, each whitened by its own covariance block),
 ``gnss_pos`` (the white part; the correlated part is scaled alike), ``gnss_vel``, and each
-station's ``<id>_range`` and ``<id>_angles``, and ``nhc`` (the non-holonomic constraint of a
-wheeled vehicle, both components, where it is applied). The start priors, the zero-velocity updates, the
-bias random walks and the GNSS error process are held fixed (they enter ``N``).
+station's ``<id>_range`` and ``<id>_angles``, and ``nhc_lateral`` and ``nhc_vertical`` (the
+non-holonomic constraint of a wheeled vehicle, where it is applied). The start priors, the
+zero-velocity updates, the bias random walks and the GNSS error process are held fixed (they enter ``N``).
 
 The traces ``t_k`` are estimated without inverting ``N``: with ``z ~ N(0, I)`` over every whitened
 row, ``v = (I - A N^{-1} A^T) z`` is a sample of the residual projection, and every trace of
@@ -60,6 +60,8 @@ _Components = Mapping[str, "FloatArray | Sequence[FloatArray]"]
 
 IMU_GROUPS = ("accel", "gyro", "accel_bias", "gyro_bias")
 GNSS_GROUPS = ("gnss_pos", "gnss_vel")
+NHC_GROUPS = ("nhc_lateral", "nhc_vertical")
+"""The non-holonomic constraint's two components (``rig.nonholonomic.sigma``)."""
 MIN_FACTOR = 0.02
 MAX_FACTOR = 50.0
 """Bounds of an estimated sigma multiplier (beyond them the rig, or the data, is broken)."""
@@ -119,9 +121,9 @@ def apply_noise_scale(rig: Rig, meas: Measurements, factors: Mapping[str, float]
         gyroscope_random_walk=rig.imu.gyroscope_random_walk * f.get("gyro_bias", 1.0),
     )
     nh = rig.nonholonomic
-    f_nhc = f.get("nhc", 1.0)
+    f_lat, f_up = (f.get(g, 1.0) for g in NHC_GROUPS)
     rig2 = dataclasses.replace(
-        rig, imu=imu, nonholonomic=dataclasses.replace(nh, sigma=(nh.sigma[0] * f_nhc, nh.sigma[1] * f_nhc))
+        rig, imu=imu, nonholonomic=dataclasses.replace(nh, sigma=(nh.sigma[0] * f_lat, nh.sigma[1] * f_up))
     )
     g = meas.gnss
     if g is not None:
@@ -344,7 +346,14 @@ def _system_at(pb: Problem, values: gtsam.Values, state: Any, comps: _Components
 
     for block in blocks:
         if rows.nhc is not None and type(block) is type(rows.nhc):
-            add_split(block, block.norms(values)[:, 0] <= thr_g, "nhc")
+            x = block.norms(values)
+            for gi, name in enumerate(NHC_GROUPS):
+                act = np.zeros_like(block.active)
+                act[:, gi] = block.active[:, gi]
+                for m, g in ((x[:, gi] <= thr_t, name), (x[:, gi] > thr_t, None)):
+                    if m.any():
+                        for jf in block.take(m, active=act[m]).linearize(values):
+                            sysm.add(jf, g)
             continue
         if block is rows.gauss_markov or not hasattr(block, "x_keys"):
             for jf in block.linearize(values):
@@ -518,7 +527,7 @@ def estimate_noise_scale(
         if factors is None:
             factors = {g: 1.0 for g in groups_of(pb.meas)}
             if pb.rows.nhc is not None:
-                factors["nhc"] = 1.0
+                factors.update({g: 1.0 for g in NHC_GROUPS})
         state = pb.rows.new_state()
         K = pb.n_nodes
         graph, blocks = pb.factors(0, K - 1, 0, K - 2, [], state)
