@@ -153,29 +153,42 @@ class GatedFilter:
             The number of blocks applied.
         """
         consider = Hc is not None and self.Pxc.shape[1] > 0
-        PHt = self.P @ H.T
-        if consider:
-            assert Hc is not None
-            PHt = PHt + self.Pxc @ Hc.T  # cov(x, h): through the state and the considered errors
-            HPH = H @ PHt + Hc @ (self.Pxc.T @ H.T + self.Pcc @ Hc.T)
-        else:
-            HPH = H @ PHt
+
+        def projected() -> tuple[FloatArray, FloatArray]:
+            PHt = self.P @ H.T
+            if consider:
+                assert Hc is not None
+                PHt = PHt + self.Pxc @ Hc.T  # cov(x, h): through the state and the considered errors
+                return PHt, H @ PHt + Hc @ (self.Pxc.T @ H.T + self.Pcc @ Hc.T)
+            return PHt, H @ PHt
+
+        PHt, HPH = projected()
         rows: list[int] = []
         n_ok = 0
+        inflate = 1.0
         for b in blocks:
             idx = list(range(b.rows.start or 0, b.rows.stop))
             if b.gated:
                 S_b = HPH[b.rows, b.rows] + (R_meas[b.rows, b.rows] if b.R_gate is None else b.R_gate)
                 r_b = r[b.rows]
                 nis = float(r_b @ np.linalg.solve(S_b, r_b))
-                if nis > self._thr[len(idx)] and not self._reopen(b.gate, t_s, nis):
-                    continue
+                if nis > self._thr[len(idx)]:
+                    if not self._reopen(b.gate, t_s, nis):
+                        continue
+                    inflate = max(inflate, nis / len(idx))
             b.gate.used += 1
             b.gate.run_start_s = None
             rows += idx
             n_ok += 1
         if not rows:
             return 0
+        if inflate > 1.0:
+            # a stream forced back in after rejecting everything: the state has lost it, and its
+            # covariance says otherwise; widen it so that the forced innovation is plausible
+            # (NIS = dim) and the measurement pulls the state back instead of nudging it
+            # (the cross-covariance with the consider parameters stays valid as it is)
+            self.P = self.P * inflate
+            PHt, HPH = projected()
         if len(rows) < len(r):
             r, H, PHt = r[rows], H[rows], PHt[:, rows]
             HPH, R_meas = HPH[np.ix_(rows, rows)], R_meas[np.ix_(rows, rows)]
