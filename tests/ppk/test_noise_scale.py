@@ -63,6 +63,21 @@ def test_wrong_noise_is_recovered(mf, k: float) -> None:  # type: ignore[no-unty
     assert ns.redundancy["accel"] > 20 and ns.redundancy["gnss_pos"] > 20
 
 
+def test_vertical_gnss_sigma_is_its_own_group() -> None:
+    """A rig whose vertical GNSS sigma alone is 4x too small: gnss_up finds it, gnss_pos stays 1.
+
+    240 s: the up rows have half the redundancy of the east/north ones (about 200 here); on the
+    120 s flight of the other tests one seed's estimate is 1.39 for an exact rig (0.97 at 240 s).
+    """
+    mf = in_air_flight(1, speed=5.0, crab_deg=30.0, duration_s=240.0, noise=NOISE)
+    exact = estimate_noise_scale(mf.flight.typed(), mf.rig, BatchOptions()).factors
+    assert exact["gnss_up"] == pytest.approx(1.0, rel=0.2), exact
+    gnss = dataclasses.replace(mf.rig.gnss, sigma_pos=(*mf.rig.gnss.sigma_pos[:2], mf.rig.gnss.sigma_pos[2] / 4))
+    f = estimate_noise_scale(mf.flight.typed(), dataclasses.replace(mf.rig, gnss=gnss), BatchOptions()).factors
+    assert f["gnss_up"] == pytest.approx(4.0, rel=0.2), f
+    assert f["gnss_pos"] == pytest.approx(1.0, rel=0.2), f
+
+
 def test_rig_that_fits_keeps_factors_near_one(mf) -> None:  # type: ignore[no-untyped-def]
     f = estimate_noise_scale(mf.flight.typed(), mf.rig, BatchOptions()).factors
     for g in ("accel", "gyro", "gnss_pos", "gnss_vel"):
@@ -97,7 +112,7 @@ def test_every_method_reports_the_factors(mf, tmp_path: Path) -> None:  # type: 
     e = solve(mf.flight, rig, method="ekf")
     for sol in (b, e):
         ns = sol.diagnostics["noise_scale"]
-        assert set(ns) == {"gnss_pos", "gnss_vel", "accel", "gyro", "accel_bias", "gyro_bias"}
+        assert set(ns) == {"gnss_pos", "gnss_up", "gnss_vel", "accel", "gyro", "accel_bias", "gyro_bias"}
         text = sol.trajectory.meta["noise_scale"]
         assert text.startswith("gnss_pos=") and f"gnss_pos={ns['gnss_pos']:.2f}" in text
     assert b.diagnostics["noise_scale"]["gnss_pos"] == pytest.approx(0.33, rel=0.25)

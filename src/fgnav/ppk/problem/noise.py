@@ -12,7 +12,8 @@ group's redundancy). So ``s_k^2 <- s_k^2 q_k / r_k``, re-solve, repeat until the
 
 Groups: ``accel`` and ``gyro`` (the white noise densities of the IMU: the velocity/position block
 and the rotation block of each preintegrated factor, each whitened by its own covariance block),
-``gnss_pos`` (the white part; the correlated part is scaled alike), ``gnss_vel``, and each
+``gnss_pos`` and ``gnss_up`` (east/north and up of the white part, the correlated part scaled
+alike: receivers' vertical errors are not a fixed multiple of the horizontal), ``gnss_vel``, and each
 station's ``<id>_range`` and ``<id>_angles``, and ``nhc_lateral`` and ``nhc_vertical`` (the
 non-holonomic constraint of a wheeled vehicle, where it is applied). The start priors, the
 zero-velocity updates, the bias random walks and the GNSS error process are held fixed (they enter ``N``).
@@ -127,7 +128,7 @@ def apply_noise_scale(rig: Rig, meas: Measurements, factors: Mapping[str, float]
     )
     g = meas.gnss
     if g is not None:
-        sp_ = f.get("gnss_pos", 1.0)
+        sp_ = np.array([f.get("gnss_pos", 1.0)] * 2 + [f.get("gnss_up", f.get("gnss_pos", 1.0))])
         sv_ = f.get("gnss_vel", 1.0)
         sw = g.sigma_white * sp_ if g.sigma_white is not None else None
         sc = g.sigma_correlated * sp_ if g.sigma_correlated is not None else None
@@ -158,7 +159,7 @@ def groups_of(meas: Measurements) -> list[str]:
     out: list[str] = []
     g = meas.gnss
     if g is not None:
-        out.append("gnss_pos")
+        out += ["gnss_pos", "gnss_up"]
         if g.enu_v is not None:
             out.append("gnss_vel")
     for tr in meas.tracks:
@@ -238,6 +239,25 @@ class _System:
         if group is not None:
             self.groups.setdefault(group, []).append((first, m))
         return first
+
+    def add_enu(self, jf: gtsam.GaussianFactor, horizontal: str, vertical: str) -> None:
+        """Append a GNSS position factor: its E/N rows to ``horizontal``, its U rows to ``vertical``.
+
+        A node's JacobianFactor stacks its epochs' whitened ``[E, N, U]`` rows (the sigmas are per
+        axis, so whitening keeps the rows apart); a HessianFactor's recovered rows mix the axes
+        and go to ``horizontal`` whole.
+        """
+        if isinstance(jf, gtsam.HessianFactor):
+            self.add(jf, horizontal)
+            return
+        first = self.add(jf, None)
+        m = self.n_rows - first
+        if m % 3:
+            self.groups.setdefault(horizontal, []).append((first, m))
+            return
+        for k in range(0, m, 3):
+            self.groups.setdefault(horizontal, []).append((first + k, 2))
+            self.groups.setdefault(vertical, []).append((first + k + 2, 1))
 
     def matrix(self) -> sp.csc_matrix:
         return sp.csc_matrix(
@@ -342,7 +362,10 @@ def _system_at(pb: Problem, values: gtsam.Values, state: Any, comps: _Components
         for mask, g in ((inlier, group), (~inlier, None)):
             if mask.any():
                 for jf in block.take(mask).linearize(values):
-                    sysm.add(jf, g)
+                    if g == "gnss_pos":
+                        sysm.add_enu(jf, "gnss_pos", "gnss_up")
+                    else:
+                        sysm.add(jf, g)
 
     for block in blocks:
         if rows.nhc is not None and type(block) is type(rows.nhc):
@@ -555,12 +578,13 @@ def estimate_noise_scale(
                 continue
             f = min(max(math.sqrt(th), 0.1), 10.0)  # one step at most x10
             new = min(max(factors[g] * f, MIN_FACTOR), MAX_FACTOR)
-            if g == "gnss_pos" and new < 1.0 and rho > MAX_WHITE_AUTOCORRELATION:
+            if g in ("gnss_pos", "gnss_up") and new < 1.0 and rho > MAX_WHITE_AUTOCORRELATION:
                 new = 1.0
                 if not any("time-correlated" in n for n in notes):
                     notes.append(
                         f"noise scale: the GNSS position residuals are time-correlated (lag-1 autocorrelation "
-                        f"{rho:.2f}), so their scatter understates the receiver's error: gnss_pos not lowered below 1 "
+                        f"{rho:.2f}), so their scatter understates the receiver's error: gnss_pos/gnss_up not lowered "
+                        "below 1 "
                         "(model the correlated part in the rig: gnss sigma_pos_correlated_m, correlation_time_s)"
                     )
             change = max(change, abs(new / factors[g] - 1.0))
