@@ -41,7 +41,10 @@ def solve(
             for ``forward``/``backward``/``combined``; None for defaults.
 
     Returns:
-        The solution (trajectory with 1-sigma, timings, diagnostics).
+        The solution (trajectory with 1-sigma, timings, diagnostics). Unless the options say
+        ``auto_time_offset=False``, the post-fit residuals are tested for a sensor clock offset the
+        rig does not give; where one is significant the flight is solved again with the estimated
+        time offsets (:mod:`fgnav.ppk.clock`, ``diagnostics["time_offsets"]``).
 
     Raises:
         SolverError: an unknown method, options of the wrong type, or data that cannot support a solution.
@@ -59,7 +62,14 @@ def solve(
         raise SolverError(f"method {m.value!r} takes {kind.__name__}, found {type(options).__name__}")
     streams = flight if isinstance(flight, FlightStreams) else flight.typed()
     try:
-        return _dispatch(streams, rig, m, options, flight)
+        from fgnav.ppk.clock import check_time_offsets
+
+        sol = _dispatch(streams, rig, m, options, flight)
+
+        def resolve(r: Rig, mm: Method, o: BatchOptions | EkfOptions | WindowOptions | None) -> Solution:
+            return _dispatch(streams, r, mm, o, flight)
+
+        return check_time_offsets(sol, streams, rig, m, options, resolve)
     except FgnavError:
         raise
     except (RuntimeError, ArithmeticError, LookupError, ValueError, np.linalg.LinAlgError) as err:

@@ -89,6 +89,9 @@ class EkfOptions:
             :class:`fgnav.ppk.problem.options.ProblemOptions`).
         nonholonomic: the non-holonomic constraint of a wheeled vehicle at every epoch
             (``rig.nonholonomic``; None: as the rig says, on for ``vehicle: ground``).
+        auto_time_offset: test the post-fit residuals for a sensor clock offset and, where one is
+            significant, filter again with the offsets a batch solve estimates
+            (:mod:`fgnav.ppk.clock`; :func:`fgnav.ppk.solve` only).
     """
 
     gate_probability: float | None = 0.999
@@ -103,6 +106,7 @@ class EkfOptions:
     noise_scale: Mapping[str, float] | None = None
     noise_estimation_span_s: float | None = 600.0
     nonholonomic: bool | None = None
+    auto_time_offset: bool = True
 
     def __post_init__(self) -> None:
         check_factors(self.noise_scale, where="EkfOptions.noise_scale")

@@ -30,6 +30,7 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from fgnav._typing import FloatArray
 from fgnav.core.state import NavStates
+from fgnav.core.streams import FlightStreams
 from fgnav.frames import geodetic2enu
 from fgnav.io.flight import Flight
 from fgnav.io.trajectory import Trajectory
@@ -104,11 +105,12 @@ class _Interpolator:
 
 def aiding_residuals(
     traj: Trajectory,
-    flight: Flight,
+    flight: Flight | FlightStreams,
     rig: Rig,
     *,
     gnss_outlier_sigma: float = 4.0,
     track_outlier_sigma: float = 4.0,
+    velocity: bool = True,
 ) -> list[SensorResiduals]:
     """Compute the normalized post-fit residuals of the flight's aiding measurements against ``traj``.
 
@@ -118,6 +120,8 @@ def aiding_residuals(
         rig: the rig it was solved with (lever arms, station positions, calibrations, sigmas).
         gnss_outlier_sigma: GNSS flag threshold (as :class:`fgnav.ppk.batch.BatchOptions`).
         track_outlier_sigma: station flag threshold.
+        velocity: also the GNSS velocity residuals (they need the IMU stream; the time-offset
+            test does not use them).
 
     Returns:
         One entry per factor group that has measurements inside the trajectory's time span
@@ -141,7 +145,7 @@ def aiding_residuals(
             z = -gm.residual(gm.predict(x), g.enu_p[m]) / g.sigma_p[m]
             dz = _rate(lambda tt: gm.predict(ip.at(tt)), t, ip) / g.sigma_p[m]
             out.append(_entry("gnss", "position", ("e", "n", "u"), t, z, x.enu_p, thr_g, Flag.DOWNWEIGHTED, dz))
-            if g.enu_v is not None and g.sigma_v is not None:
+            if velocity and g.enu_v is not None and g.sigma_v is not None:
                 imu = prepare_imu(flight, rig)
                 env = NavEnvironment.at(meas.origin, earth_rotation=rig.imu.earth_rotation)
                 gyro = imu.gyro_body[imu.interval_index(t)]

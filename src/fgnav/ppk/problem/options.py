@@ -47,6 +47,10 @@ class ProblemOptions:
         time_offset_prior_sigma: prior 1-sigma of each offset around the rig's value [s].
         time_drift: also estimate a linear drift of each offset (``tau = T0 + T1 (t - t_mid)``).
         time_drift_prior_sigma: its prior 1-sigma [s/s].
+        auto_time_offset: after the solve (:func:`fgnav.ppk.solve`), test each aiding sensor's
+            post-fit residuals for a clock offset; where one is significant, estimate the time
+            offsets and solve again with them (:mod:`fgnav.ppk.clock`). A flight without one
+            costs the test only (about 0.1 s) and gives the same result as without the check.
         initial_position_sigma: prior 1-sigma of the first position [m].
         initial_velocity_sigma: prior 1-sigma of the first velocity [m/s].
         second_stage: run the residual-based second stage (:mod:`fgnav.ppk.problem.robust`).
@@ -76,6 +80,7 @@ class ProblemOptions:
     time_offset_prior_sigma: float = 0.5
     time_drift: bool = False
     time_drift_prior_sigma: float = 1e-4
+    auto_time_offset: bool = True
     initial_position_sigma: float = 50.0
     initial_velocity_sigma: float = 2.0
     second_stage: bool = True
