@@ -10,6 +10,7 @@ from __future__ import annotations
 import pytest
 
 from fgnav import ppk
+from fgnav.ppk.batch import BatchOptions
 from fgnav.ppk.residuals import aiding_residuals, time_offset_tests
 from fgnav.report.analysis import analyze
 from fgnav.sim.paper import PaperScenario, simulate_paper_flight
@@ -20,7 +21,8 @@ def test_a_late_radar_is_named(late_s: float) -> None:
     # the simulator's convention: stamp = true time - offset, so a negative offset is a late stamp
     offsets = (("laser1", -0.02), ("radar1", -0.02 - late_s))
     sim = simulate_paper_flight(PaperScenario(seed=2024, duration_s=300.0, clock_offsets_s=offsets))
-    sol = ppk.solve(sim.flight, sim.rig, method="batch")
+    # the rule judges the solution with the rig's clocks (the default solve would correct them)
+    sol = ppk.solve(sim.flight, sim.rig, method="batch", options=BatchOptions(auto_time_offset=False))
     tests = {x.sensor: x for x in time_offset_tests(aiding_residuals(sol.trajectory, sim.flight, sim.rig))}
     radar = tests["radar1"]
     # relative to the laser, which the trajectory follows: the radar's stamps want -late_s

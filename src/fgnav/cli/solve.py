@@ -81,6 +81,12 @@ _DEFAULT = Method.COMBINED
     help="Apply (or not) the wheeled-vehicle constraint of the rig's nonholonomic section "
     "(default: as the rig says, which is on for vehicle: ground; docs/solvers.md).",
 )
+@click.option(
+    "--no-auto-time-offset",
+    is_flag=True,
+    help="Keep the rig's time offsets even where the post-fit residuals show a sensor clock offset "
+    "(default: estimate the offsets and solve again; docs/solvers.md).",
+)
 def solve(
     flight: Path,
     rig_path: Path,
@@ -95,6 +101,7 @@ def solve(
     no_noise_estimation: bool,
     noise_span: float,
     nonholonomic: bool | None,
+    no_auto_time_offset: bool,
 ) -> None:
     """Solve FLIGHT (a flight folder or a log file) with the sensor rig."""
     from fgnav import ppk, progress
@@ -122,7 +129,7 @@ def solve(
     with progress.task("load flight"):
         fl = load_flight(flight)
     check_time_base(fmt, TimeBase.from_flight_meta(fl.meta), source=str(flight))  # before the solve
-    options = _options(Method(method), not no_noise_estimation, noise_span or None)
+    options = _options(Method(method), not no_noise_estimation, noise_span or None, not no_auto_time_offset)
     if Method(method) is Method.COMBINED and fusion != "two-filter":
         from fgnav.ppk.fusion import FusionOptions, Weighting
         from fgnav.ppk.window import WindowOptions
@@ -170,6 +177,7 @@ def solve(
             "end_s": float(t[-1]),
             "timings_s": dict(sol.timings_s),
             "diagnostics": diag,
+            "time_offsets": sol.diagnostics.get("time_offsets"),
             "report": None
             if rep is None or rep.verdict is None
             else {"html": str(rep.html), "qc_json": str(rep.json), **rep.verdict.to_dict()},
@@ -182,6 +190,22 @@ def solve(
     ns = sol.trajectory.meta.get("noise_scale")
     if ns:
         click.echo(f"  noise scale (sigma multipliers from the data): {ns}")
+    for r in sol.diagnostics.get("time_offsets", []):
+        if r["applied"]:
+            click.echo(
+                f"  clock offset {r['sensor']}: {r['offset_s'] * 1e3:+.1f} +- {r['sigma_s'] * 1e3:.1f} ms "
+                f"(estimated against the IMU and applied; the rig says {r['rig_offset_s'] * 1e3:+.1f} ms: "
+                f"fgnav calib time writes it)"
+            )
+        else:
+            click.echo(
+                f"  clock offset {r['sensor']}: not determined by the flight; its sigmas are inflated "
+                f"(measure it with fgnav calib time)"
+                if r["fired"]
+                else f"  clock offset {r['sensor']}: not determined by the flight; the rig's kept"
+            )
+    for w in sol.diagnostics.get("time_offset_warnings", []):
+        click.echo(f"  warning: {w}")
     for k, v in diag.items():
         if k == "separation_spans":
             assert isinstance(v, list)  # made a list of lines above
@@ -194,17 +218,26 @@ def solve(
 
 
 def _options(
-    method: Method, noise_estimation: bool, span_s: float | None = 600.0
+    method: Method, noise_estimation: bool, span_s: float | None = 600.0, auto_time_offset: bool = True
 ) -> BatchOptions | EkfOptions | WindowOptions:
-    """The method's default options, with noise estimation switched and spanned as asked."""
+    """The method's default options, with noise estimation and the time-offset check switched as asked."""
     from fgnav.ppk.batch import BatchOptions
     from fgnav.ppk.ekf import EkfOptions
     from fgnav.ppk.window_problem import WindowOptions
 
     if method is Method.BATCH:
-        return BatchOptions(noise_estimation=noise_estimation, noise_estimation_span_s=span_s)
+        return BatchOptions(
+            noise_estimation=noise_estimation, noise_estimation_span_s=span_s, auto_time_offset=auto_time_offset
+        )
     if method is Method.EKF:
-        return EkfOptions(noise_estimation=noise_estimation, noise_estimation_span_s=span_s)
+        return EkfOptions(
+            noise_estimation=noise_estimation, noise_estimation_span_s=span_s, auto_time_offset=auto_time_offset
+        )
     w = WindowOptions()
-    problem = dataclasses.replace(w.problem, noise_estimation=noise_estimation, noise_estimation_span_s=span_s)
+    problem = dataclasses.replace(
+        w.problem,
+        noise_estimation=noise_estimation,
+        noise_estimation_span_s=span_s,
+        auto_time_offset=auto_time_offset,
+    )
     return dataclasses.replace(w, problem=problem)

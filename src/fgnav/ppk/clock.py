@@ -26,7 +26,7 @@ every default solve (:func:`fgnav.ppk.solve`):
    and ``fgnav calib time``.
 
 The result names what was found and done in ``diagnostics["time_offsets"]``, a warning, the
-trajectory header (``time_offsets`` and the notes) and the CLI output. Switch it off with
+trajectory header (``clock_offsets`` and the notes) and the CLI output. Switch it off with
 ``auto_time_offset=False`` in the method's options or ``fgnav solve --no-auto-time-offset``.
 """
 
@@ -297,7 +297,7 @@ def check_time_offsets(
     )
     tr = final.trajectory
     notes = "; ".join(x for x in (str(tr.meta.get("notes", "")), note, *warns) if x)
-    traj = dataclasses.replace(tr, meta={**tr.meta, "time_offsets": summary, "notes": notes})
+    traj = dataclasses.replace(tr, meta={**tr.meta, "clock_offsets": summary, "notes": notes})
     diag = {
         **final.diagnostics,
         "time_offsets": rows,
