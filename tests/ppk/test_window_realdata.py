@@ -67,3 +67,16 @@ def test_path_11_misfit_is_the_imu_clock(shared_data: Path) -> None:
     assert h.ratio_at_0 < 0.7 and h.residual_at_0_deg > 0.8 * h.rms_deg, h
     v = dot_timing(root / "Vertical" / "path_1", 1)
     assert abs(v.lag_s) <= 0.02 and abs(v.ratio - 1.0) < 0.01, v
+
+
+def test_path_11_untimed_noise_scale_names_the_likely_cause(shared_data: Path) -> None:
+    """Solved as documented but without the clock fix, the GNSS factor comes out x29: said to be a model error."""
+    from realdata import RIGS, ansfl_flight
+
+    from fgnav.ppk.batch import BatchOptions
+    from fgnav.ppk.problem.noise import estimate_noise_scale
+
+    af = ansfl_flight(shared_data, "Horizontal/path_11")
+    ns = estimate_noise_scale(af.flight.typed(), load_rig(RIGS / "ansfl_xsens_dot.yaml"), BatchOptions())
+    assert ns.factors["gnss_pos"] > 10.0, ns.factors
+    assert any("fgnav calib time" in n and "gnss_pos x" in n for n in ns.notes), ns.notes

@@ -63,6 +63,8 @@ IMU_GROUPS = ("accel", "gyro", "accel_bias", "gyro_bias")
 GNSS_GROUPS = ("gnss_pos", "gnss_vel")
 NHC_GROUPS = ("nhc_lateral", "nhc_vertical")
 """The non-holonomic constraint's two components (``rig.nonholonomic.sigma``)."""
+SUSPECT_FACTOR = 10.0
+"""A GNSS factor above this is reported as a likely model error (time offset, lever arm), not noise."""
 MIN_FACTOR = 0.02
 MAX_FACTOR = 50.0
 """Bounds of an estimated sigma multiplier (beyond them the rig, or the data, is broken)."""
@@ -325,7 +327,9 @@ def _columns(values: gtsam.Values) -> dict[int, tuple[int, int]]:
     return cols
 
 
-def _system_at(pb: Problem, values: gtsam.Values, state: Any, comps: _Components) -> _System:
+def _system_at(
+    pb: Problem, values: gtsam.Values, state: Any, comps: _Components, split_up: bool = True
+) -> _System:
     """The whitened linear system of the whole flight at ``values``, with each group's share."""
     sysm = _System(cols=_columns(values))
     K = pb.n_nodes
@@ -363,7 +367,7 @@ def _system_at(pb: Problem, values: gtsam.Values, state: Any, comps: _Components
             if mask.any():
                 for jf in block.take(mask).linearize(values):
                     if g == "gnss_pos":
-                        sysm.add_enu(jf, "gnss_pos", "gnss_up")
+                        sysm.add_enu(jf, "gnss_pos", "gnss_up" if split_up else "gnss_pos")
                     else:
                         sysm.add(jf, g)
 
@@ -441,6 +445,7 @@ def helmert_step(
     samples: int = 16,
     seed: int = 0,
     min_redundancy: float = 5.0,
+    split_up: bool = True,
 ) -> HelmertStep:
     r"""Helmert's variance component equations at ``values`` (best invariant quadratic estimate).
 
@@ -450,7 +455,7 @@ def helmert_step(
     ``tr(P B_k P B_j) = E[v^T B_k P B_j v]`` (one sparse LU of ``N``, one solve per group; 16
     samples: a few per cent on groups of hundreds of rows, the iterations average them further).
     """
-    sysm = _system_at(pb, values, state, comps)
+    sysm = _system_at(pb, values, state, comps, split_up)
     A = sysm.matrix()
     a = np.concatenate(sysm.b)
     N = (A.T @ A).tocsc()
@@ -545,6 +550,7 @@ def estimate_noise_scale(
     it = 0
     base_comps: dict[str, FloatArray] | None = None
     base_f: dict[str, float] = {}
+    split_up = True
     for it in range(1, max_iterations + 1):
         pb = build_problem(flight, rig, dataclasses.replace(base, noise_scale=factors))
         if factors is None:
@@ -564,7 +570,16 @@ def estimate_noise_scale(
             }
             base_f = dict(factors)
         comps = {g: Q * (factors.get(g, 1.0) / base_f.get(g, 1.0)) ** 2 for g, Q in base_comps.items()}
-        step = helmert_step(pb, values, state, comps, seed=it, min_redundancy=min_redundancy)
+        step = helmert_step(pb, values, state, comps, seed=it, min_redundancy=min_redundancy, split_up=split_up)
+        ok = dict(zip(step.groups, step.ok, strict=True))
+        if split_up and "gnss_up" in ok and not (ok["gnss_up"] and ok.get("gnss_pos", False)):
+            # a short flight: the up rows (a third of them) are not enough on their own; the
+            # vertical takes the east/north factor (apply_noise_scale's default without gnss_up)
+            split_up = False
+            factors.pop("gnss_up", None)
+            r_up = dict(zip(step.groups, step.redundancy, strict=True))["gnss_up"]
+            notes.append(f"noise scale: gnss_up not estimable on its own (redundancy {r_up:.1f}); one factor for E/N/U")
+            step = helmert_step(pb, values, state, comps, seed=it, min_redundancy=min_redundancy, split_up=False)
         rho = gnss_autocorrelation(pb, values)
         change = 0.0
         for g, th, r, good in zip(step.groups, step.theta, step.redundancy, step.ok, strict=True):
@@ -597,6 +612,14 @@ def estimate_noise_scale(
     for g, v in factors.items():
         if v in (MIN_FACTOR, MAX_FACTOR):
             notes.append(f"noise scale: {g} at the bound x{v:g}: the rig or the data of {g} is broken")
+        elif g in GNSS_GROUPS + ("gnss_up",) and v > SUSPECT_FACTOR:
+            # a receiver is rarely 10x worse than it says; an IMU that disagrees with it is
+            notes.append(
+                f"noise scale: {g} x{v:.1f}: the fixes disagree with the IMU far beyond their sigmas; a time "
+                "offset between the IMU and the GNSS (fgnav calib time) or a wrong lever arm or mounting would "
+                "do this"
+            )
+            logger.warning("%s", notes[-1])
     if used < cut - 1.0:
         notes.append(
             f"noise scale: estimated from the first {used:.0f} s of the {full:.0f} s flight "
