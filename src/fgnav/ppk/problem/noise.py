@@ -327,9 +327,7 @@ def _columns(values: gtsam.Values) -> dict[int, tuple[int, int]]:
     return cols
 
 
-def _system_at(
-    pb: Problem, values: gtsam.Values, state: Any, comps: _Components, split_up: bool = True
-) -> _System:
+def _system_at(pb: Problem, values: gtsam.Values, state: Any, comps: _Components, split_up: bool = True) -> _System:
     """The whitened linear system of the whole flight at ``values``, with each group's share."""
     sysm = _System(cols=_columns(values))
     K = pb.n_nodes
