@@ -16,6 +16,7 @@ from fgnav.ppk.fusion import (
     FusionOptions,
     PassEstimate,
     PassResult,
+    SharedStates,
     Weighting,
     fuse_gaussian,
     fuse_passes,
@@ -139,6 +140,61 @@ def test_two_filter_is_the_information_fusion_of_independent_estimates(rng: np.r
     for e in est:
         e_in = np.concatenate([e.states.minus(truth), e.bias], axis=1)
         assert np.mean(err[:, 3:6] ** 2) < np.mean(e_in[:, 3:6] ** 2)
+
+
+def _shared_pass(
+    rng: np.random.Generator, c: np.ndarray, m: int, n_rows: int, prior: np.ndarray
+) -> tuple[PassEstimate, np.ndarray, np.ndarray]:
+    """One pass of a linear problem: rows ``z = A x + G c + e`` on the 15-D state ``x = 0`` and the
+    shared parameters ``c`` (prior information ``prior``, mean 0). Returns the pass's joint estimate
+    of ``[x, c]``, its data information and information vector (the prior excluded)."""
+    n = len(c)
+    A = rng.normal(0, 1, (n, n_rows, STATE_DIM))
+    G = rng.normal(0, 3, (n, n_rows, m))  # a leftover that moves every row: weakly determined next to x
+    # the attitude on rows of its own (1e-3 rad): its manifold steps do not reach the linear parts
+    A[:, :, :3], A[:, :3], G[:, :3] = 0.0, 0.0, 0.0
+    A[:, :3, :3] = 1e3 * np.eye(3)
+    J = np.concatenate([A, G], axis=2)
+    z = np.einsum("nij,nj->ni", G, c) + rng.normal(0, 1, (n, n_rows))
+    I_data = np.swapaxes(J, 1, 2) @ J
+    eta = np.einsum("nji,nj->ni", J, z)
+    info = I_data.copy()
+    info[:, STATE_DIM:, STATE_DIM:] += prior  # each pass starts from the shared prior
+    cov = np.linalg.inv(info)
+    est = np.einsum("nij,nj->ni", cov, eta)
+    truth = NavStates(np.tile(np.eye(3), (n, 1, 1)), np.zeros((n, 3)), np.zeros((n, 3)))
+    x = est[:, :STATE_DIM]
+    I_nav = np.linalg.inv(cov[:, :STATE_DIM, :STATE_DIM])
+    shared = SharedStates(est[:, STATE_DIM:], info, np.ones(n, bool), prior)
+    return PassEstimate(truth.plus(x[:, :9]), x[:, 9:], cov[:, :STATE_DIM, :STATE_DIM], I_nav, shared), I_data, eta
+
+
+def test_two_filter_fuses_the_shared_states_jointly_with_their_prior_once(rng: np.random.Generator) -> None:
+    # both passes estimate the same flight-wide leftovers c from the same prior: as navigation
+    # marginals their errors look independent (they are not); fused on the augmented state, with the
+    # prior counted once, the result is the whole problem's (linear case: exactly)
+    n, m = 400, 3
+    prior = np.diag([1.0, 4.0, 0.25])
+    c = rng.normal(0, 1, (n, m)) / np.sqrt(np.diag(prior))  # the draw the prior describes
+    f, I_f, eta_f = _shared_pass(rng, c, m, 20, prior)
+    b, I_b, eta_b = _shared_pass(rng, c, m, 20, prior)
+    info = I_f + I_b
+    info[:, STATE_DIM:, STATE_DIM:] += prior
+    cov = np.linalg.inv(info)
+    joint = np.einsum("nij,nj->ni", cov, eta_f + eta_b)[:, :STATE_DIM]
+    tf = two_filter(f, b)
+    np.testing.assert_allclose(tf.estimate.cov, cov[:, :STATE_DIM, :STATE_DIM], rtol=1e-6, atol=1e-12)
+    got = np.concatenate([tf.estimate.states.enu_p, tf.estimate.bias], axis=1)
+    np.testing.assert_allclose(got, np.concatenate([joint[:, 3:6], joint[:, 9:]], axis=1), atol=1e-9)
+    # and so the fused errors are consistent with the fused covariance (NEES ~ chi2(15))
+    truth = NavStates(np.tile(np.eye(3), (n, 1, 1)), np.zeros((n, 3)), np.zeros((n, 3)))
+    err = np.concatenate([tf.estimate.states.minus(truth), tf.estimate.bias], axis=1)
+    nees = np.einsum("ni,nij,nj->n", err, np.linalg.inv(tf.estimate.cov), err)
+    assert 13.5 < nees.mean() < 16.5
+    # the navigation marginals alone lose what the passes share: a larger error (here ~1.2x the MSE)
+    alone = two_filter(dataclasses.replace(f, shared=None), dataclasses.replace(b, shared=None))
+    err_alone = np.concatenate([alone.estimate.states.minus(truth), alone.estimate.bias], axis=1)
+    assert np.mean(err_alone[:, 3:] ** 2) > 1.1 * np.mean(err[:, 3:] ** 2)
 
 
 def test_two_filter_takes_the_other_estimate_where_one_has_no_information() -> None:

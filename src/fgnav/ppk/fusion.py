@@ -100,6 +100,32 @@ class FusionOptions:
 
 
 @dataclass(frozen=True)
+class SharedStates:
+    """A pass's causal estimate of the flight-wide states jointly with the navigation state.
+
+    The flight-wide states (station calibration leftovers, time offsets:
+    :mod:`fgnav.ppk.problem.extra`) are in every keyframe's model, and both passes start from the
+    same prior on them (the rig's sigmas). Where the flight leaves one close to its prior, both
+    passes' navigation errors carry the same leftover: fused as navigation marginals they look
+    independent and the fused covariance is too small; fused jointly (the two-filter smoother on
+    the state augmented with the flight-wide states, their prior counted once) they are the full
+    smoother's estimate in the linear case.
+
+    Attributes:
+        value: (K, m) estimates, in the variables' units.
+        info: (K, 15 + m, 15 + m) joint information over ``[dtheta, dp (ENU), dv, d bias, shared]``
+            (zero where the pass had no information).
+        recorded: (K,) where the pass's density held the shared states (and so their prior, once).
+        prior_info: (m, m) information of the prior each pass starts from.
+    """
+
+    value: FloatArray
+    info: FloatArray
+    recorded: np.ndarray
+    prior_info: FloatArray
+
+
+@dataclass(frozen=True)
 class PassEstimate:
     """Per-keyframe estimates of one kind (fixed-lag, filtered or predicted).
 
@@ -112,20 +138,23 @@ class PassEstimate:
         info: (K, 15, 15) the information matrices, where the pass computed them directly (the
             causal estimates; a covariance with both huge and tiny eigenvalues cannot be inverted
             back accurately), or None.
+        shared: the joint estimate with the flight-wide states (causal estimates of a problem that
+            has them), or None.
     """
 
     states: NavStates
     bias: FloatArray
     cov: FloatArray
     info: FloatArray | None = None
+    shared: SharedStates | None = None
 
     def __reduce__(self) -> tuple[Any, ...]:
         # a covariance that is one value broadcast (the fixed-lag one when not computed: NaN) is
         # sent between processes as that value, not as K x 15 x 15 copies of it
         c = self.cov
         if isinstance(c, np.ndarray) and c.size and not any(c.strides):
-            return (_with_broadcast_cov, (self.states, self.bias, c.shape, float(c.flat[0]), self.info))
-        return (PassEstimate, (self.states, self.bias, self.cov, self.info))
+            return (_with_broadcast_cov, (self.states, self.bias, c.shape, float(c.flat[0]), self.info, self.shared))
+        return (PassEstimate, (self.states, self.bias, self.cov, self.info, self.shared))
 
     @classmethod
     def empty(cls, n: int) -> PassEstimate:
@@ -139,9 +168,14 @@ class PassEstimate:
 
 
 def _with_broadcast_cov(
-    states: NavStates, bias: FloatArray, shape: tuple[int, ...], value: float, info: FloatArray | None
+    states: NavStates,
+    bias: FloatArray,
+    shape: tuple[int, ...],
+    value: float,
+    info: FloatArray | None,
+    shared: SharedStates | None = None,
 ) -> PassEstimate:
-    return PassEstimate(states, bias, np.broadcast_to(np.float64(value), shape), info)
+    return PassEstimate(states, bias, np.broadcast_to(np.float64(value), shape), info, shared)
 
 
 @dataclass(frozen=True)
@@ -406,6 +440,9 @@ def two_filter(f: PassEstimate, b: PassEstimate) -> TwoFilter:
 
     ``x = x_f [+] (I_f + I_b)^-1 I_b (x_b [-] x_f)``, ``P = (I_f + I_b)^-1`` in the tangent at the
     forward estimate, ``I = P^-1`` (zero where an estimate has no information: the other is taken).
+    Where both carry their joint estimate with the flight-wide states (:class:`SharedStates`), the
+    combination is over the augmented state with the shared prior's information subtracted once
+    (both passes hold it), and the navigation part of the result is kept.
 
     Args:
         f: the forward (past) estimates.
@@ -424,14 +461,40 @@ def two_filter(f: PassEstimate, b: PassEstimate) -> TwoFilter:
     d_f = np.concatenate([f.states.minus(base_states), f.bias - base_bias], axis=1)
     d_b = np.concatenate([b.states.minus(base_states), b.bias - base_bias], axis=1)
     d_f, d_b = np.nan_to_num(d_f), np.nan_to_num(d_b)
-    I_f, I_b = information(f), information(b)
-    C = _inv_psd(I_f + I_b)
-    x = np.einsum("nij,nj->ni", C, np.einsum("nij,nj->ni", I_f, d_f) + np.einsum("nij,nj->ni", I_b, d_b))
+    if _joint(f, b):
+        x, C, W = _two_filter_shared(f, b, d_f, d_b)
+    else:
+        I_f, I_b = information(f), information(b)
+        C = _inv_psd(I_f + I_b)
+        x = np.einsum("nij,nj->ni", C, np.einsum("nij,nj->ni", I_f, d_f) + np.einsum("nij,nj->ni", I_b, d_b))
+        W = C @ I_f
     est = PassEstimate(base_states.plus(x[:, :9]), base_bias + x[:, 9:], C)
-    W = C @ I_f
     with np.errstate(invalid="ignore"):
         S = f.cov + b.cov
     return TwoFilter(est, d_b - d_f, S, np.einsum("nii->n", W[:, 3:6, 3:6]) / 3.0)
+
+
+def _joint(f: PassEstimate, b: PassEstimate) -> bool:
+    sf, sb = f.shared, b.shared
+    return sf is not None and sb is not None and sf.value.shape[1] == sb.value.shape[1] > 0
+
+
+def _two_filter_shared(
+    f: PassEstimate, b: PassEstimate, d_f: FloatArray, d_b: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The fused navigation tangent (K, 15), its covariance and the forward weight, from the joint estimates."""
+    sf, sb = f.shared, b.shared
+    assert sf is not None and sb is not None
+    I_f, I_b = np.nan_to_num(sf.info), np.nan_to_num(sb.info)
+    e_f = np.concatenate([d_f, np.nan_to_num(sf.value)], axis=1)
+    e_b = np.concatenate([d_b, np.nan_to_num(sb.value)], axis=1)
+    info = I_f + I_b
+    both = sf.recorded & sb.recorded
+    # each pass holds the prior of the shared states once; the joint density holds it once (its mean is 0)
+    info[both, STATE_DIM:, STATE_DIM:] -= sf.prior_info
+    C = _inv_psd(info)
+    x = np.einsum("nij,nj->ni", C, np.einsum("nij,nj->ni", I_f, e_f) + np.einsum("nij,nj->ni", I_b, e_b))
+    return x[:, :STATE_DIM], C[:, :STATE_DIM, :STATE_DIM], (C @ I_f)[:, :STATE_DIM, :STATE_DIM]
 
 
 def separation_nis(delta: FloatArray, cov: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:

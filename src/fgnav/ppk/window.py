@@ -41,6 +41,7 @@ import math
 import multiprocessing as mp
 import pickle
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -57,7 +58,15 @@ from fgnav.frames import rot_z
 from fgnav.io.flight import Flight
 from fgnav.ppk.factors.blocks import GaussMarkovRows, GnssPositionBlock, StationBlock
 from fgnav.ppk.factors.noise import noise_model
-from fgnav.ppk.fusion import STATE_DIM, PassEstimate, PassResult, Weighting, fuse_passes, pass_trajectory
+from fgnav.ppk.fusion import (
+    STATE_DIM,
+    PassEstimate,
+    PassResult,
+    SharedStates,
+    Weighting,
+    fuse_passes,
+    pass_trajectory,
+)
 from fgnav.ppk.keys import B, V, X, key_index
 from fgnav.ppk.lm import LmParams, LmResult, LmStatus, linearize, optimize
 from fgnav.ppk.marginalize import (
@@ -65,9 +74,11 @@ from fgnav.ppk.marginalize import (
     joint_marginal_covariance,
     linear_prior,
     marginals_from_hessians,
+    pinv_psd,
 )
 from fgnav.ppk.measurements import as_streams
 from fgnav.ppk.problem import Problem, bias_prior_sigma, build_problem, update
+from fgnav.ppk.problem.extra import ExtraState
 from fgnav.ppk.solution import Method, Solution
 from fgnav.ppk.window_problem import WindowOptions
 from fgnav.rig import Rig
@@ -213,7 +224,7 @@ def run_pass(
     chain = _Chain(pb, pos, backward)
     aided = _aided_nodes(pb)
     W, S = opts.window_nodes, opts.step_nodes
-    rec = _Recorder(K, lagged_covariance)
+    rec = _Recorder(K, lagged_covariance, pb.extra)
     values = gtsam.Values()
     priors: list[gtsam.NonlinearFactor] = []
     a = b = 0  # window = order[a:b]
@@ -579,12 +590,32 @@ def _sweep(
     return [*linear_prior(D, values)]
 
 
+_Pending = tuple[str, int, FloatArray, FloatArray, gtsam.Pose3, FloatArray, FloatArray, FloatArray | None]
+"""A causal estimate to solve: kind, keyframe, information matrix and vector, linearization point
+(pose, velocity, bias, the shared states or None when they are not recorded with it)."""
+
+
 class _Recorder:
     """Per-keyframe estimates as the window produces them."""
 
-    def __init__(self, K: int, lagged_covariance: bool = True) -> None:
+    def __init__(self, K: int, lagged_covariance: bool = True, extra: Sequence[ExtraState] = ()) -> None:
         self.K = K
         shape = (K, STATE_DIM, STATE_DIM)
+        # the flight-wide states, recorded jointly with each causal estimate (fusion.SharedStates)
+        self.extra_keys = [e.key for e in extra]
+        m = sum(e.dim for e in extra)
+        self.m = m
+        self.extra_prior = (
+            np.diag(np.concatenate([e.variable_prior_sigma**-2 for e in extra])) if m else np.zeros((0, 0))
+        )
+        self.shared = {
+            kind: {
+                "value": np.full((K, m), np.nan),
+                "info": np.zeros((K, STATE_DIM + m, STATE_DIM + m)),
+                "recorded": np.zeros(K, bool),
+            }
+            for kind in ("filtered", "predicted")
+        }
         self.arrays = {
             kind: {
                 "R": np.full((K, 3, 3), np.nan),
@@ -611,7 +642,9 @@ class _Recorder:
         self.seen = np.full(K, np.nan)
         self.consistent = np.ones(K, bool)
         self.gnss_nis = np.full(K, np.nan)
-        self.pending: list[tuple[str, int, FloatArray, FloatArray, gtsam.Pose3, FloatArray, FloatArray]] = []
+        self.pending: list[
+            tuple[str, int, FloatArray, FloatArray, gtsam.Pose3, FloatArray, FloatArray, FloatArray | None]
+        ] = []
 
     def record_lagged(
         self, values: gtsam.Values, nodes: np.ndarray, qc: tuple[np.ndarray, np.ndarray], consistent: bool
@@ -665,20 +698,40 @@ class _Recorder:
             A["cov"][j] = np.diag(np.full(STATE_DIM, np.inf))
             A["info"][j] = 0.0
             return
-        H, eta = dense_hessian(D, [X(j), V(j), B(j)])
-        self.pending.append((kind, j, H, eta, pose, v, bias))
+        joint = bool(self.m) and all(keys.count(k) for k in self.extra_keys)
+        ks = [X(j), V(j), B(j)] + (self.extra_keys if joint else [])
+        H, eta = dense_hessian(D, ks)
+        c = np.concatenate([values.atVector(k) for k in self.extra_keys]) if joint else None
+        self.pending.append((kind, j, H, eta, pose, v, bias, c))
 
     def flush(self) -> None:
         """Solve the causal estimates taken since the last flush, all at once (:func:`marginals_from_hessians`)."""
         if not self.pending:
             return
-        kinds, nodes, Hs, etas, poses, vs, biases = zip(*self.pending, strict=True)
-        self.pending = []
-        delta, C, info = marginals_from_hessians(Hs, etas, STATE_DIM)
+        pending, self.pending = self.pending, []
+        for joint in (False, True):
+            group = [p for p in pending if (p[7] is not None) == joint]
+            if group:
+                self._solve(group, joint)
+
+    def _solve(
+        self,
+        group: list[_Pending],
+        joint: bool,
+    ) -> None:
+        kinds, nodes, Hs, etas, poses, vs, biases, cs = zip(*group, strict=True)
+        d = STATE_DIM + (self.m if joint else 0)
+        delta, C, info = marginals_from_hessians(Hs, etas, d)
         R = np.array([pose.rotation().matrix() for pose in poses])
-        T = np.tile(np.eye(STATE_DIM), (len(R), 1, 1))
+        T = np.tile(np.eye(d), (len(R), 1, 1))
         T[:, 3:6, 3:6] = R  # T^-T I T^-1 = T I T^T with T orthogonal
-        C_nav, I_nav = T @ C @ np.swapaxes(T, 1, 2), T @ info @ np.swapaxes(T, 1, 2)
+        C_all, I_all = T @ C @ np.swapaxes(T, 1, 2), T @ info @ np.swapaxes(T, 1, 2)
+        C_nav = C_all[:, :STATE_DIM, :STATE_DIM]
+        I_nav = I_all[:, :STATE_DIM, :STATE_DIM]
+        if joint:  # the navigation marginal: the shared states eliminated (Schur complement)
+            G = I_all[:, :STATE_DIM, STATE_DIM:] @ pinv_psd(I_all[:, STATE_DIM:, STATE_DIM:])
+            I_nav = I_nav - G @ I_all[:, STATE_DIM:, :STATE_DIM]
+            I_nav = 0.5 * (I_nav + np.swapaxes(I_nav, 1, 2))
         for n, (kind, j, pose) in enumerate(zip(kinds, nodes, poses, strict=True)):
             A = self.arrays[kind]
             new = pose.retract(delta[n, :6])
@@ -687,11 +740,20 @@ class _Recorder:
             A["v"][j] = vs[n] + delta[n, 6:9]
             A["bias"][j] = biases[n] + delta[n, 9:15]
             A["cov"][j], A["info"][j] = C_nav[n], I_nav[n]
+            if joint:
+                S = self.shared[kind]
+                S["value"][j] = cs[n] + delta[n, STATE_DIM:]
+                S["info"][j] = I_all[n]
+                S["recorded"][j] = True
 
     def estimate(self, kind: str) -> PassEstimate:
         A = self.arrays[kind]
         info = A["info"] if "info" in A and np.isfinite(A["info"]).all() else None
-        return PassEstimate(NavStates(A["R"], A["p"], A["v"]), A["bias"], A["cov"], info)
+        shared = None
+        if self.m and kind in self.shared:
+            S = self.shared[kind]
+            shared = SharedStates(S["value"], S["info"], S["recorded"], self.extra_prior)
+        return PassEstimate(NavStates(A["R"], A["p"], A["v"]), A["bias"], A["cov"], info, shared)
 
     def result(self, t_nodes: FloatArray, **kw: Any) -> PassResult:
         return PassResult(

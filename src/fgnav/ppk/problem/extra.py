@@ -80,10 +80,15 @@ class ExtraState:
             return np.where(self.active, self.prior_sigma, 1.0)
         return np.ones(self.dim)
 
+    @property
+    def variable_prior_sigma(self) -> FloatArray:
+        """(dim,) 1-sigma of :meth:`prior` in the variable's units (1: normalized variables, inactive components)."""
+        sig: FloatArray = np.ones(self.dim) if self.normalized else np.where(self.active, self.prior_sigma, 1.0)
+        return sig
+
     def prior(self) -> gtsam.PriorFactorVector:
         """Zero-mean prior with the stated sigmas (unit for normalized variables and inactive components)."""
-        sig = np.ones(self.dim) if self.normalized else np.where(self.active, self.prior_sigma, 1.0)
-        return gtsam.PriorFactorVector(self.key, np.zeros(self.dim), noise_model(sig))
+        return gtsam.PriorFactorVector(self.key, np.zeros(self.dim), noise_model(self.variable_prior_sigma))
 
 
 def extra_states(meas: Measurements, opts: ProblemOptions) -> list[ExtraState]:
