@@ -8,6 +8,7 @@ import pytest
 
 from fgnav.ppk.batch import BatchOptions, solve_batch
 from fgnav.ppk.evaluate import error_statistics, sigma_consistency
+from fgnav.ppk.fusion import fuse_passes
 from fgnav.ppk.refine import apply_time_offsets, estimate_time_offsets, refine_calibration
 from fgnav.rig import DEG, Rig
 from fgnav.sim.leftovers import with_stated_sigmas
@@ -66,6 +67,33 @@ def test_states_restore_accuracy_and_consistency(sim, leftover_solves) -> None: 
     assert (m_on < m_off).all() and (m_on < 1.3 * m_exact).all(), (m_exact, m_off, m_on)
     assert min(c_on[a] for a in "ENU") > 0.88 > min(c_off[a] for a in "ENU"), (c_off, c_on)
     assert "laser1 range bias" in leftover_solves[True].trajectory.meta["calibration"]
+
+
+def test_combined_fuses_the_passes_jointly_with_the_leftovers(sim, leftover_solves) -> None:  # type: ignore[no-untyped-def]
+    """Both passes estimate the same station leftovers from the same prior: fused jointly with them
+    (fusion.SharedStates), the combined solution is the batch graph's; as navigation marginals it
+    was 1.46x the batch's E error on this flight (0.102 against 0.070 m)."""
+    from fgnav.ppk.window import run_both
+    from fgnav.ppk.window_problem import WindowOptions
+
+    fw, bw = run_both(sim.flight, _shifted(sim.rig), WindowOptions())
+    for p in (fw, bw):
+        sh = p.causal.shared
+        assert sh is not None and sh.value.shape[1] == 12  # two stations, six components each
+        assert sh.recorded.mean() > 0.99
+    # the passes' own estimates of the leftovers at their far ends agree with the batch graph's
+    rows = leftover_solves[True].diagnostics["calibration"]
+    batch = {(r["sensor"], r["parameter"]): r for r in rows}
+    last_fw = fw.causal.shared.value[-1]
+    k = 0  # laser1 range bias: first component of C(0), normalized by its prior sigma 0.1 m
+    r = batch[("laser1", "range bias")]
+    assert abs(last_fw[k] * 0.1 - r["estimate"]) < r["sigma"], (last_fw[k] * 0.1, r)
+    traj = fuse_passes(fw, bw)
+    m_comb = error_statistics(traj, sim.truth).loc["mean", ["E", "N", "U"]]
+    m_batch = error_statistics(leftover_solves[True].trajectory, sim.truth).loc["mean", ["E", "N", "U"]]
+    assert (m_comb < 1.1 * m_batch).all(), (m_comb, m_batch)
+    c = sigma_consistency(traj, sim.truth)
+    assert min(c[a] for a in "ENU") > 0.9, c
 
 
 def test_refine_writes_the_leftovers_out_of_the_rig(sim) -> None:  # type: ignore[no-untyped-def]

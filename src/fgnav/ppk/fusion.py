@@ -15,8 +15,11 @@ Two rules (:class:`Weighting`):
 
   ``x = x_f [+] (P_f^-1 + P_b^-1)^-1 P_b^-1 (x_b [-] x_f)``, ``P = (P_f^-1 + P_b^-1)^-1``,
 
-  is the full smoother's estimate in the linear case, with an honest covariance. Only two shared
-  pieces of prior knowledge are counted twice: the bias prior at each pass's first end and the
+  is the full smoother's estimate in the linear case, with an honest covariance. Flight-wide
+  states (station calibration leftovers, time offsets) are in both passes' models with the same
+  prior: there each causal estimate is recorded jointly with them (:class:`SharedStates`) and the
+  combination is over that augmented state, their prior counted once. Only two shared pieces of
+  prior knowledge are counted twice: the bias prior at each pass's first end and the
   alignment's roll/pitch levelling there (both weak next to the data of a flight).
 - ``outage`` (the paper's section 3.1 rule): the fixed-lag estimates, weighted by how long each
   pass has been *unaided* (no position-fixing measurement: GNSS, laser or radar). Inside an

@@ -224,7 +224,7 @@ def run_pass(
     chain = _Chain(pb, pos, backward)
     aided = _aided_nodes(pb)
     W, S = opts.window_nodes, opts.step_nodes
-    rec = _Recorder(K, lagged_covariance, pb.extra)
+    rec = _Recorder(K, lagged_covariance, pb.extra, backward=backward)
     values = gtsam.Values()
     priors: list[gtsam.NonlinearFactor] = []
     a = b = 0  # window = order[a:b]
@@ -598,10 +598,13 @@ _Pending = tuple[str, int, FloatArray, FloatArray, gtsam.Pose3, FloatArray, Floa
 class _Recorder:
     """Per-keyframe estimates as the window produces them."""
 
-    def __init__(self, K: int, lagged_covariance: bool = True, extra: Sequence[ExtraState] = ()) -> None:
+    def __init__(
+        self, K: int, lagged_covariance: bool = True, extra: Sequence[ExtraState] = (), *, backward: bool = False
+    ) -> None:
         self.K = K
         shape = (K, STATE_DIM, STATE_DIM)
-        # the flight-wide states, recorded jointly with each causal estimate (fusion.SharedStates)
+        # the flight-wide states, recorded jointly with the causal estimate the fusion uses
+        # (fusion.SharedStates: forward filtered, backward predicted)
         self.extra_keys = [e.key for e in extra]
         m = sum(e.dim for e in extra)
         self.m = m
@@ -614,7 +617,7 @@ class _Recorder:
                 "info": np.zeros((K, STATE_DIM + m, STATE_DIM + m)),
                 "recorded": np.zeros(K, bool),
             }
-            for kind in ("filtered", "predicted")
+            for kind in (("predicted",) if backward else ("filtered",))
         }
         self.arrays = {
             kind: {
@@ -698,7 +701,7 @@ class _Recorder:
             A["cov"][j] = np.diag(np.full(STATE_DIM, np.inf))
             A["info"][j] = 0.0
             return
-        joint = bool(self.m) and all(keys.count(k) for k in self.extra_keys)
+        joint = kind in self.shared and bool(self.m) and all(keys.count(k) for k in self.extra_keys)
         ks = [X(j), V(j), B(j)] + (self.extra_keys if joint else [])
         H, eta = dense_hessian(D, ks)
         c = np.concatenate([values.atVector(k) for k in self.extra_keys]) if joint else None
