@@ -20,7 +20,7 @@ every default solve (:func:`fgnav.ppk.solve`):
 3. the rig's ``time_offset_s`` are corrected by the observed estimates and the requested method
    solves again: the noise scale re-estimated on the corrected rig, the batch and the windows with
    the time-offset states on (the batch re-estimates them from the data, the windows take the
-   estimate's sigma as their prior), the EKF with the corrected stamps. An offset the flight does
+   rig's wide prior, fused jointly), the EKF with the corrected stamps. An offset the flight does
    not determine (the state's sigma not well below its prior, or above 20 ms) is not applied: that
    sensor's sigmas are inflated by its rate times the test's offset instead and a warning names it
    and ``fgnav calib time``.
@@ -60,8 +60,6 @@ DETECT_SIGMAS = 5.0
 """A post-fit offset beyond this many of its sigmas fires (the report's ``time_offset_sigmas``)."""
 DETECT_MIN_S = 0.01
 """... and at least this large [s] (the report's ``time_offset_min_s``)."""
-WINDOW_PRIOR_FLOOR_S = 0.001
-"""Smallest prior 1-sigma of the windows' time-offset states around the batch estimate [s]."""
 
 
 def enabled(options: BatchOptions | EkfOptions | WindowOptions | None) -> bool:
@@ -150,11 +148,15 @@ def _final_options(
     m: Method,
     options: BatchOptions | EkfOptions | WindowOptions | None,
     noise_scale: Mapping[str, float] | None,
-    window_prior_s: float,
 ) -> BatchOptions | EkfOptions | WindowOptions | None:
     """The requested method's options for the re-solve (time-offset states on, noise scale fixed).
 
-    ``noise_scale`` None: the caller's noise settings as they are.
+    ``noise_scale`` None: the caller's noise settings as they are. The windows estimate the
+    offsets around the corrected rig with the options' own (wide) prior: each pass from its own
+    data, and the passes' joint fusion (:class:`fgnav.ppk.fusion.SharedStates`) counts that prior
+    once. With the batch estimate's sigma as their prior they counted the flight's information on
+    the offsets twice (clock-offset scenario of ``benchmarks/robustness.py``, 4 seeds: error/sigma
+    RMS 1.63/1.32/1.02 and 69 % inside 2 sigma on E; 0.87/0.86/0.99 and 99 % with the wide prior).
     """
     from fgnav.ppk.batch import BatchOptions
     from fgnav.ppk.ekf import EkfOptions
@@ -171,7 +173,6 @@ def _final_options(
     prob = dataclasses.replace(
         w.problem,
         time_offsets=True,
-        time_offset_prior_sigma=window_prior_s,
         noise_scale=ns if ns is not None else w.problem.noise_scale,
     )
     return dataclasses.replace(w, problem=prob)
@@ -273,8 +274,7 @@ def check_time_offsets(
         factors = dict(factors or (ns0 if m is Method.EKF and ns0 else {}))
         for g, f in inflate.items():
             factors[g] = factors.get(g, 1.0) * f
-    prior = max([float(e.sigma[0]) for e in ok.values()] + [WINDOW_PRIOR_FLOOR_S])
-    final = resolve(rig1, m, _final_options(m, options, factors, prior))
+    final = resolve(rig1, m, _final_options(m, options, factors))
     rows, final = _report(final, m, by, ok, current, applied, fired, tests)
     after = detect(final, streams, rig1, options)
     still = _fired([x for x in after if x.sensor not in unobserved])
