@@ -36,6 +36,13 @@ def test_gap_is_bridged_with_honest_sigma(gap_s: float) -> None:
     # bridged at the nominal rate, and every bridged sample marked as part of the gap
     assert np.diff(imu.t_s).max() < 0.0101 and imu.gaps[inside].all() and imu.gaps.sum() == inside.sum()
     sol = ppk.solve(sim.flight, sim.rig, method="batch")
+    # the QC column flags the epochs whose interval overlaps the gap, and only those
+    tr = sol.trajectory
+    flag = np.asarray(tr.extra["imu_gap"]) > 0
+    prev = np.concatenate([[-np.inf], tr.t_s[:-1]])
+    overlaps = (tr.t_s >= 80.0 - 0.011) & (prev <= 80.0 + gap_s + 0.011)
+    assert flag.any() and np.array_equal(flag, overlaps), (tr.t_s[flag], tr.t_s[overlaps])
+    assert "imu_gap" in tr.meta["notes"]
     err, sig, w = _errors(sim, sol, (80.0, gap_s + 2.0))
     share = (np.abs(err[w]) <= 2 * sig[w]).mean(axis=0)
     assert np.all(share >= 0.9), share
@@ -43,6 +50,11 @@ def test_gap_is_bridged_with_honest_sigma(gap_s: float) -> None:
     # the covariance grows with the gap, and no more than the data justify
     ratio = sig[w].mean(axis=0) / sig[~w].mean(axis=0)
     assert np.all(ratio > (1.3 if gap_s > 5 else 0.9)) and np.all(ratio < 3.0), ratio
+
+
+def test_clean_flight_has_no_imu_gap_column() -> None:
+    sim = simulate_paper_flight(dataclasses.replace(BASE, duration_s=120.0, laser=False, radar=False))
+    assert "imu_gap" not in ppk.solve(sim.flight, sim.rig, method="batch").trajectory.extra
 
 
 @pytest.mark.parametrize("method", ["batch", "combined"])
@@ -117,6 +129,8 @@ def test_saturated_accelerometer_is_bridged_with_honest_sigma(caplog: pytest.Log
     assert "accelerometer saturated" in caplog.text
     assert imu.gaps[(imu.t_s > t[span][0]) & (imu.t_s < t[span][-1])].all()
     sol = ppk.solve(sim.flight, sim.rig, method="batch")
+    flagged = sol.trajectory.t_s[np.asarray(sol.trajectory.extra["imu_gap"]) > 0]
+    assert len(flagged) and flagged.min() >= t[span][0] - 0.01 and flagged.max() <= t[span][-1] + 1.01, flagged
     err, sig, w = _errors(sim, sol, (80.0, 6.0))
     # one realization of errors correlated over the window: its error/sigma RMS is about |N(0, 1)|
     # per axis (left in, the clipped shock gave 4.2 / 1.1 / 5.0 and 1.28 m here)

@@ -69,13 +69,43 @@ def solve(
         def resolve(r: Rig, mm: Method, o: BatchOptions | EkfOptions | WindowOptions | None) -> Solution:
             return _dispatch(streams, r, mm, o, flight)
 
-        return check_time_offsets(sol, streams, rig, m, options, resolve)
+        return _flag_imu_gaps(check_time_offsets(sol, streams, rig, m, options, resolve), streams, rig)
     except FgnavError:
         raise
     except (RuntimeError, ArithmeticError, LookupError, ValueError, np.linalg.LinAlgError) as err:
         from fgnav.ppk.validate import solver_failure
 
         raise solver_failure(err, m.value) from err
+
+
+def _flag_imu_gaps(sol: Solution, streams: FlightStreams, rig: Rig) -> Solution:
+    """The QC column ``imu_gap`` (1 where an epoch's interval overlaps a bridged IMU gap or saturation).
+
+    Only when the flight has such a span: a clean flight's trajectory is unchanged.
+    """
+    import dataclasses
+
+    from fgnav.ppk.imu import missing_spans
+
+    spans = missing_spans(streams, rig)
+    if not spans:
+        return sol
+    tr = sol.trajectory
+    t = np.asarray(tr.t_s, float)
+    prev = np.concatenate([[-np.inf], t[:-1]])
+    flag = np.zeros(len(t))
+    for a, b in spans:
+        flag[(t >= a) & (prev <= b)] = 1.0
+    total = sum(b - a for a, b in spans)
+    note = (
+        f"IMU: {len(spans)} gap(s) or saturated span(s) bridged ({total:.2f} s in all, the longest "
+        f"{max(b - a for a, b in spans):.2f} s at t = {spans[0][0]:.2f} s first); {int(flag.sum())} epoch(s) "
+        "flagged in the imu_gap column"
+    )
+    meta = dict(tr.meta)
+    meta["notes"] = "; ".join(x for x in (meta.get("notes", ""), note) if x)
+    tr = dataclasses.replace(tr, extra={**tr.extra, "imu_gap": flag}, meta=meta)
+    return dataclasses.replace(sol, trajectory=tr, diagnostics={**sol.diagnostics, "imu_gap_epochs": int(flag.sum())})
 
 
 def _dispatch(

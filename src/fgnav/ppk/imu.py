@@ -178,6 +178,33 @@ def prepare_imu(flight: Flight | FlightStreams, rig: Rig, *, rotation_compensati
     return ImuSamples(t_s=t, accel_body=acc, gyro_body=gyr, gap_accel_sigma=sa, gap_gyro_sigma=sw, gap_length_s=gl)
 
 
+def missing_spans(flight: Flight | FlightStreams, rig: Rig) -> list[tuple[float, float]]:
+    """The spans [s] that :func:`prepare_imu` bridges: gaps between samples and saturated stretches.
+
+    Each is ``(start, end)`` on the solver's time axis (IMU interval ends plus the rig's offset):
+    from the last good sample before to the first good one after. Cheap (no bridging): the QC
+    column ``imu_gap`` of :func:`fgnav.ppk.solve` is made from it.
+    """
+    from fgnav.ppk.measurements import as_streams
+
+    fs = as_streams(flight)
+    t = interval_ends(fs.t_s(fs.imu.stamp_ns), fs.imu.stamp) + rig.imu.time_offset_s
+    if len(t) < 3:
+        return []
+    nominal = float(np.median(np.diff(t)))
+    out: list[tuple[float, float]] = []
+    drop = clipped_spans(fs.imu.accel_imu, t)
+    drop[0] = drop[-1] = False
+    for a, b in true_runs(drop):
+        out.append((float(t[a - 1]), float(t[b])))
+    keep = ~drop
+    tk = t[keep]
+    dt = np.diff(tk)
+    for k in np.flatnonzero(dt > GAP_FACTOR * nominal):
+        out.append((float(tk[k]), float(tk[k + 1])))
+    return sorted(out)
+
+
 def clipped_spans(accel_raw: Array3, t_s: FloatArray) -> np.ndarray:
     """(N,) samples inside a span of accelerometer saturation (module docstring).
 
