@@ -40,6 +40,10 @@ from fgnav.rig import Rig
 
 logger = logging.getLogger(__name__)
 
+STAGE1_CONTINUATIONS = 3
+"""Runs of ``lm.max_iterations`` more that the batch's first stage gets while it is still descending
+(the optimizer's own limit stays as it is for the noise estimation's and the windows' solves)."""
+
 
 @dataclass(frozen=True, kw_only=True)
 class BatchOptions(ProblemOptions):
@@ -87,8 +91,11 @@ def solve_batch(flight: Flight | FlightStreams, rig: Rig, options: BatchOptions 
     # the COLAMD ordering (``last`` eliminated last) comes from the optimizer's first linearization
     keep = opts.marginals  # the blocks keep their last evaluation for the marginals' linearization
     res1 = optimize(graph, values, opts.lm, None, blocks, last_keys=last, forget=not keep)
-    if res1.status is LmStatus.MAX_ITERATIONS:
-        # still descending (a far initial heading takes many steps): go on once before judging
+    for _ in range(STAGE1_CONTINUATIONS):
+        if res1.status is not LmStatus.MAX_ITERATIONS:
+            break
+        # still descending (a far initial heading takes many steps: the slowest crabbed in-air
+        # start needs 73): go on before judging
         more = optimize(graph, res1.values, opts.lm, None, blocks, last_keys=last, forget=not keep)
         res1 = dataclasses.replace(more, iterations=res1.iterations + more.iterations, initial_error=res1.initial_error)
     timings["optimize_stage1"] = time.perf_counter() - t3

@@ -75,7 +75,7 @@ class LmParams:
             (round-off at the minimum), above it a failure (gtsam's ``absoluteErrorTol``).
     """
 
-    max_iterations: int = 100
+    max_iterations: int = 30
     relative_tolerance: float = 1e-5
     lambda_initial: float = 1e-4
     lambda_max: float = 1e8
