@@ -141,12 +141,8 @@ def prepare_imu(flight: Flight | FlightStreams, rig: Rig, *, rotation_compensati
 
     fs = as_streams(flight)
     acc, gyr = rig.imu.to_body(fs.imu.accel_imu, fs.imu.gyro_imu)
-    t = interval_ends(fs.t_s(fs.imu.stamp_ns), fs.imu.stamp) + rig.imu.time_offset_s
-    nominal = float(np.median(np.diff(t))) if len(t) > 1 else 0.01
-    drop = clipped_spans(fs.imu.accel_imu, t)
-    if drop.any():
-        keep = ~drop
-        keep[0] = keep[-1] = True  # the record's ends stay: a gap is bridged between samples
+    t, nominal, keep = _kept_samples(fs, rig)
+    if not keep.all():
         spans = true_runs(~keep)
         logger.warning(
             "IMU: accelerometer saturated (flat at its range) in %d span(s), %d samples (first t = %.3f-%.3f s); "
@@ -188,21 +184,25 @@ def missing_spans(flight: Flight | FlightStreams, rig: Rig) -> list[tuple[float,
     from fgnav.ppk.measurements import as_streams
 
     fs = as_streams(flight)
-    t = interval_ends(fs.t_s(fs.imu.stamp_ns), fs.imu.stamp) + rig.imu.time_offset_s
-    if len(t) < 3:
+    if len(fs.imu.stamp_ns) < 3:
         return []
-    nominal = float(np.median(np.diff(t)))
-    out: list[tuple[float, float]] = []
-    drop = clipped_spans(fs.imu.accel_imu, t)
-    drop[0] = drop[-1] = False
-    for a, b in true_runs(drop):
-        out.append((float(t[a - 1]), float(t[b])))
-    keep = ~drop
+    t, nominal, keep = _kept_samples(fs, rig)
+    out = [(float(t[a - 1]), float(t[b])) for a, b in true_runs(~keep)]
     tk = t[keep]
-    dt = np.diff(tk)
-    for k in np.flatnonzero(dt > GAP_FACTOR * nominal):
-        out.append((float(tk[k]), float(tk[k + 1])))
+    out += [(float(tk[k]), float(tk[k + 1])) for k in np.flatnonzero(np.diff(tk) > GAP_FACTOR * nominal)]
     return sorted(out)
+
+
+def _kept_samples(fs: FlightStreams, rig: Rig) -> tuple[FloatArray, float, np.ndarray]:
+    """Every sample's solver stamp, the nominal interval, and the samples kept (not clipped).
+
+    The record's first and last samples are always kept: a removed span is bridged between samples.
+    """
+    t = interval_ends(fs.t_s(fs.imu.stamp_ns), fs.imu.stamp) + rig.imu.time_offset_s
+    nominal = float(np.median(np.diff(t))) if len(t) > 1 else 0.01
+    keep = ~clipped_spans(fs.imu.accel_imu, t)
+    keep[0] = keep[-1] = True
+    return t, nominal, keep
 
 
 def clipped_spans(accel_raw: Array3, t_s: FloatArray) -> np.ndarray:
