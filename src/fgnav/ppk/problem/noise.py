@@ -60,7 +60,7 @@ _Components = Mapping[str, "FloatArray | Sequence[FloatArray]"]
 """IMU group -> each preintegrated factor's covariance component (15 x 15; a list or a stack)."""
 
 IMU_GROUPS = ("accel", "gyro", "accel_bias", "gyro_bias")
-GNSS_GROUPS = ("gnss_pos", "gnss_vel")
+GNSS_GROUPS = ("gnss_pos", "gnss_up", "gnss_vel")
 NHC_GROUPS = ("nhc_lateral", "nhc_vertical")
 """The non-holonomic constraint's two components (``rig.nonholonomic.sigma``)."""
 SUSPECT_FACTOR = 10.0
@@ -124,9 +124,9 @@ def apply_noise_scale(rig: Rig, meas: Measurements, factors: Mapping[str, float]
         gyroscope_random_walk=rig.imu.gyroscope_random_walk * f.get("gyro_bias", 1.0),
     )
     nh = rig.nonholonomic
-    f_lat, f_up = (f.get(g, 1.0) for g in NHC_GROUPS)
+    f_lat, f_vert = (f.get(g, 1.0) for g in NHC_GROUPS)
     rig2 = dataclasses.replace(
-        rig, imu=imu, nonholonomic=dataclasses.replace(nh, sigma=(nh.sigma[0] * f_lat, nh.sigma[1] * f_up))
+        rig, imu=imu, nonholonomic=dataclasses.replace(nh, sigma=(nh.sigma[0] * f_lat, nh.sigma[1] * f_vert))
     )
     g = meas.gnss
     if g is not None:
@@ -369,16 +369,22 @@ def _system_at(pb: Problem, values: gtsam.Values, state: Any, comps: _Components
                     else:
                         sysm.add(jf, g)
 
+    def add_component(block: Any, x: np.ndarray, rows_of: np.ndarray, gi: int, thr: float, group: str) -> None:
+        # one robust group of a block's rows ``rows_of`` alone (the other groups switched off): its
+        # inliers (whitened norm x[:, gi] within ``thr``) to ``group``, the rest in the system only
+        act = np.zeros_like(block.active)
+        act[:, gi] = block.active[:, gi]
+        on = rows_of & act[:, gi]
+        for m, g in ((on & (x[:, gi] <= thr), group), (on & (x[:, gi] > thr), None)):
+            if m.any():
+                for jf in block.take(m, active=act[m]).linearize(values):
+                    sysm.add(jf, g)
+
     for block in blocks:
         if rows.nhc is not None and type(block) is type(rows.nhc):
             x = block.norms(values)
             for gi, name in enumerate(NHC_GROUPS):
-                act = np.zeros_like(block.active)
-                act[:, gi] = block.active[:, gi]
-                for m, g in ((x[:, gi] <= thr_t, name), (x[:, gi] > thr_t, None)):
-                    if m.any():
-                        for jf in block.take(m, active=act[m]).linearize(values):
-                            sysm.add(jf, g)
+                add_component(block, x, np.ones(len(x), bool), gi, thr_t, name)
             continue
         if block is rows.gauss_markov or not hasattr(block, "x_keys"):
             for jf in block.linearize(values):
@@ -389,13 +395,7 @@ def _system_at(pb: Problem, values: gtsam.Values, state: Any, comps: _Components
             for sid in np.unique(block.station):
                 mine = block.station == sid
                 for name, gi, thr in (("range", 0, thr_t), ("angles", 1, thr_t * math.sqrt(2.0))):
-                    act = block.active.copy()
-                    act[:, 1 - gi] = False
-                    on = mine & act[:, gi]
-                    for m, g in ((on & (x[:, gi] <= thr), f"{sid}_{name}"), (on & (x[:, gi] > thr), None)):
-                        if m.any():
-                            for jf in block.take(m, active=act[m]).linearize(values):
-                                sysm.add(jf, g)
+                    add_component(block, x, mine, gi, thr, f"{sid}_{name}")
             continue
         group = "gnss_vel" if rows.gnss_vel is not None and type(block) is type(rows.gnss_vel) else "gnss_pos"
         inl = block.norms(values)[:, 0] <= thr_g
@@ -610,7 +610,7 @@ def estimate_noise_scale(
     for g, v in factors.items():
         if v in (MIN_FACTOR, MAX_FACTOR):
             notes.append(f"noise scale: {g} at the bound x{v:g}: the rig or the data of {g} is broken")
-        elif g in GNSS_GROUPS + ("gnss_up",) and v > SUSPECT_FACTOR:
+        elif g in GNSS_GROUPS and v > SUSPECT_FACTOR:
             # a receiver is rarely 10x worse than it says; an IMU that disagrees with it is
             notes.append(
                 f"noise scale: {g} x{v:.1f}: the fixes disagree with the IMU far beyond their sigmas; a time "
