@@ -221,7 +221,7 @@ def check_time_offsets(
         ``sol`` itself when no sensor's test fires (nothing else computed); else the re-solved
         solution with ``diagnostics["time_offsets"]`` and header notes (module docstring).
     """
-    from fgnav.ppk.refine import apply_time_offsets
+    from fgnav.ppk.refine import apply_time_offsets, current_time_offset
 
     if not enabled(options):
         return sol
@@ -247,7 +247,7 @@ def check_time_offsets(
         e for e in est_sol.diagnostics.get("calibration_estimates", []) if e.state.kind == "time"
     ]
     by = {e.state.sensor: e for e in est}
-    current = {e.state.sensor: _current(rig, e.state.sensor) for e in est}
+    current = {e.state.sensor: current_time_offset(rig, e.state.sensor) for e in est}
     fired_names = {x.sensor for x in fired}
     ok = {s: e for s, e in by.items() if bool(e.observed[0]) and math.isfinite(float(e.sigma[0]))}
     unobserved = sorted(s for s in fired_names if s not in ok)
@@ -311,10 +311,6 @@ def check_time_offsets(
     tm["time_offset_check_cpu"] = time.process_time() - c0
     tm["total"] = float(sol.timings_s.get("total", 0.0)) + time.perf_counter() - t0
     return Solution(trajectory=traj, method=final.method, timings_s=tm, diagnostics=diag)
-
-
-def _current(rig: Rig, sensor: str) -> float:
-    return float(rig.gnss.time_offset_s if sensor == "gnss" else rig.station(sensor).time_offset_s)
 
 
 def _test_row(x: TimeOffsetTest) -> dict[str, Any]:

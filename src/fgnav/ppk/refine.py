@@ -139,11 +139,12 @@ class TimeOffsets:
 
     def imu_offset_s(self, rig: Rig, sensor: str = "gnss") -> float:
         """The same result as an IMU offset: the IMU's ``time_offset_s`` that makes ``sensor``'s offset 0."""
-        return float(rig.imu.time_offset_s - (self.offset_s[sensor] - _current(rig, sensor)))
+        return float(rig.imu.time_offset_s - (self.offset_s[sensor] - current_time_offset(rig, sensor)))
 
 
-def _current(rig: Rig, sensor: str) -> float:
-    return rig.gnss.time_offset_s if sensor == "gnss" else rig.station(sensor).time_offset_s
+def current_time_offset(rig: Rig, sensor: str) -> float:
+    """The rig's ``time_offset_s`` of an aiding sensor (``gnss`` or a station id) [s]."""
+    return float(rig.gnss.time_offset_s if sensor == "gnss" else rig.station(sensor).time_offset_s)
 
 
 def apply_time_offsets(rig: Rig, offsets: dict[str, float]) -> Rig:
@@ -195,7 +196,7 @@ def estimate_time_offsets(
             raise SolverError("no time-offset state: the flight has no aiding measurement")
         corr = {e.state.sensor: float(e.value[0]) for e in est}
         history.append(corr)
-        cur = apply_time_offsets(cur, {s: _current(cur, s) + c for s, c in corr.items()})
+        cur = apply_time_offsets(cur, {s: current_time_offset(cur, s) + c for s, c in corr.items()})
         converged = max(abs(c) for c in corr.values()) < tol_s
         ns = sol.diagnostics.get("noise_scale")
         if opts.noise_scale is None and opts.noise_estimation and ns:
@@ -219,7 +220,7 @@ def estimate_time_offsets(
     for w in warns:
         logger.warning(w)
     return TimeOffsets(
-        offset_s={e.state.sensor: _current(cur, e.state.sensor) for e in est},
+        offset_s={e.state.sensor: current_time_offset(cur, e.state.sensor) for e in est},
         sigma_s={e.state.sensor: float(e.sigma[0]) for e in est},
         observed={e.state.sensor: bool(e.observed[0]) for e in est},
         rig=cur,
