@@ -103,8 +103,7 @@ def _carry(c: Candidate, track: GyroTrack, inp: AlignmentInputs, t_ref: float) -
     if dt == 0:
         return c
     R = track.carry(c.enu_R_body, c.t_s, np.array([t_ref]), inp.omega_ie_enu)[0]
-    drift = math.hypot(inp.gyro_bias_sigma * dt, inp.gyro_noise_density * math.sqrt(dt))
-    return Candidate(c.source, t_ref, R, np.hypot(c.sigma_rpy, drift), c.note)
+    return Candidate(c.source, t_ref, R, np.hypot(c.sigma_rpy, inp.carry_drift(dt)), c.note)
 
 
 def _fallback_tilt(inp: AlignmentInputs, opts: AlignOptions, *, at_end: bool) -> Candidate:

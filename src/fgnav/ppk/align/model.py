@@ -152,6 +152,11 @@ class AlignmentInputs:
     hints: AlignmentHints = field(default_factory=AlignmentHints)
     epoch_year: float | None = None
 
+    def carry_drift(self, dt_s: float) -> float:
+        """1-sigma [rad] an attitude gains when the gyros carry it ``dt_s`` (residual bias and white noise)."""
+        dt = abs(dt_s)
+        return math.hypot(self.gyro_bias_sigma * dt, self.gyro_noise_density * math.sqrt(dt))
+
     def __post_init__(self) -> None:
         n = len(self.t_s)
         if n < 2 or np.shape(self.accel_body) != (n, 3) or np.shape(self.gyro_body) != (n, 3):

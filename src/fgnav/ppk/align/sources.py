@@ -180,9 +180,11 @@ def mag_candidate(
 
 
 def _course_windows(
-    inp: AlignmentInputs, track: GyroTrack, tilt: Candidate, opts: AlignOptions
+    inp: AlignmentInputs, track: GyroTrack, tilt: Candidate, opts: AlignOptions, t_ref: float
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None:
     """Per non-overlapping window of ``course_fit_s``: mid time, course - body yaw, its 1-sigma, speed.
+
+    Only the fixes within ``course_window_s`` (plus one window) of the alignment epoch ``t_ref``.
 
     With a GNSS velocity stream each epoch's course is compared with the gyro-carried body yaw at
     that epoch and the window's value is their weighted circular mean (weights speed^2 / sigma_v^2);
@@ -204,6 +206,7 @@ def _course_windows(
     v = inp.gnss_enu_v
     sv = inp.gnss_sigma_v
     ok = (t >= inp.t_s[0]) & (t <= inp.t_s[-1]) & np.isfinite(p).all(axis=1) & (s2 > 0)
+    ok &= np.abs(t - t_ref) <= opts.course_window_s + opts.course_fit_s
     if v is not None:
         ok &= np.isfinite(np.asarray(v, float)[:, :2]).all(axis=1)
     idx = np.flatnonzero(ok)
@@ -274,14 +277,14 @@ def course_candidate(
         return None, ""
     if inp.gnss_t_s is None:
         return None, "gnss course: no GNSS"
-    wins = _course_windows(inp, track, tilt, opts)
+    t_ref = float(inp.t_s[-1] if at_end else inp.t_s[0])
+    wins = _course_windows(inp, track, tilt, opts, t_ref)
     if wins is None:
         return None, (
             f"gnss course: no {opts.course_fit_s:g} s stretch of the track faster than "
             f"{opts.course_min_speed:g} m/s and five sigmas of its own speed"
         )
     tm, d, sig, speed = wins
-    t_ref = float(inp.t_s[-1] if at_end else inp.t_s[0])
     order = np.argsort(np.abs(tm - t_ref))
     order = order[np.abs(tm[order] - t_ref) <= opts.course_window_s]
     if not len(order):
@@ -295,8 +298,7 @@ def course_candidate(
         chi2 = float(np.sum(w * wrap_angle(d[sel] - m) ** 2) / (k - 1)) if k > 1 else 1.0
         s_meas *= math.sqrt(max(chi2, 1.0))
         dt = float(np.sum(w * np.abs(tm[sel] - t_ref)) / w.sum())
-        drift = math.hypot(inp.gyro_bias_sigma * dt, inp.gyro_noise_density * math.sqrt(dt))
-        s_tot = math.hypot(s_meas, drift)
+        s_tot = math.hypot(s_meas, inp.carry_drift(dt))
         if best is None or s_tot < best[0]:
             best = (s_tot, m, k, chi2)
     assert best is not None
