@@ -645,9 +645,7 @@ class _Recorder:
         self.seen = np.full(K, np.nan)
         self.consistent = np.ones(K, bool)
         self.gnss_nis = np.full(K, np.nan)
-        self.pending: list[
-            tuple[str, int, FloatArray, FloatArray, gtsam.Pose3, FloatArray, FloatArray, FloatArray | None]
-        ] = []
+        self.pending: list[_Pending] = []
 
     def record_lagged(
         self, values: gtsam.Values, nodes: np.ndarray, qc: tuple[np.ndarray, np.ndarray], consistent: bool
