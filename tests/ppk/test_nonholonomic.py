@@ -85,7 +85,7 @@ def _outage_figures(seed: int, method: str, nonholonomic: bool) -> tuple[float, 
 def test_outage_of_a_car_is_bridged_better_with_the_constraint() -> None:
     """Seeds 1-3 pooled.
 
-    Measured: batch 0.18/0.18/0.21 m with it, 0.40/0.40/0.26 m without; EKF about 1 m against 11-22 m.
+    Measured: batch 0.18/0.22/0.17 m with it, 0.40/0.39/0.26 m without; EKF 0.8-1.3 m against 11-22 m.
     """
     seeds = (1, 2, 3)
     fig = {(m, nh): [_outage_figures(s, m, nh) for s in seeds] for m in ("batch", "ekf") for nh in (True, False)}
