@@ -571,12 +571,16 @@ def estimate_noise_scale(
         step = helmert_step(pb, values, state, comps, seed=it, min_redundancy=min_redundancy, split_up=split_up)
         ok = dict(zip(step.groups, step.ok, strict=True))
         if split_up and "gnss_up" in ok and not (ok["gnss_up"] and ok.get("gnss_pos", False)):
-            # a short flight: the up rows (a third of them) are not enough on their own; the
-            # vertical takes the east/north factor (apply_noise_scale's default without gnss_up)
+            # a short flight (the up rows are a third of them) or residuals whose scatter is below
+            # what the traces expect (time-correlated GNSS: a non-positive estimate): the vertical
+            # takes the east/north factor (apply_noise_scale's default without gnss_up)
             split_up = False
             factors.pop("gnss_up", None)
             r_up = dict(zip(step.groups, step.redundancy, strict=True))["gnss_up"]
-            notes.append(f"noise scale: gnss_up not estimable on its own (redundancy {r_up:.1f}); one factor for E/N/U")
+            notes.append(
+                f"noise scale: gnss_pos and gnss_up not determined apart (up redundancy {r_up:.1f}: too few up "
+                "rows, or a variance estimate that is not positive); one factor for E/N/U"
+            )
             step = helmert_step(pb, values, state, comps, seed=it, min_redundancy=min_redundancy, split_up=False)
         rho = gnss_autocorrelation(pb, values)
         change = 0.0
