@@ -97,6 +97,18 @@ def test_real_logs_pass(shared_data: Path) -> None:
         check_inputs(load_flight(shared_data / log).typed(), load_rig(rigs / rig))
 
 
+def test_hover_is_not_rest_for_the_gyro_unit_check(shared_data: Path) -> None:
+    """The ArduCopter log with its GNSS 64 ms earlier (as ``fgnav calib time`` moves it): its hover
+    epochs slower than 0.3 m/s are not at rest (the gyro check read them so: ratio 7, 'deg/s')."""
+    from fgnav.io import load_flight
+    from fgnav.rig import load_rig
+
+    rigs = Path(__file__).resolve().parents[2] / "examples" / "rigs"
+    rig = load_rig(rigs / "ardupilot_cubeorange.yaml")
+    rig = dataclasses.replace(rig, gnss=dataclasses.replace(rig.gnss, time_offset_s=-0.064))
+    check_inputs(load_flight(shared_data / "uob_mav_log_data_science/2023-07-06_10-12-18.bin").typed(), rig)
+
+
 @pytest.mark.parametrize("what", ["accel_g", "gyro_deg", "gnss_ms", "origin", "short"])
 def test_cli_exits_2_with_one_line(mf, rest_first, what: str, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     flight, rig = _broken(mf, what, rest_first)

@@ -131,13 +131,24 @@ def _check_gyro(t: np.ndarray, accel: np.ndarray, gyro: np.ndarray, rest_t: np.n
         )
 
 
+STEADY_ACCEL_STD = 0.25
+"""Largest standard deviation of one accelerometer axis within a window at rest [m/s^2]."""
+
+
+def _f_std(windows: np.ndarray) -> np.ndarray:
+    """(k,) largest per-axis standard deviation of the specific force in each of (k, m, 3) windows."""
+    out: np.ndarray = windows.std(axis=1).max(axis=1)
+    return out
+
+
 def _gyro_gravity_ratio(
     t: np.ndarray, accel: np.ndarray, gyro: np.ndarray, rest_t: np.ndarray, window_s: float = 1.0
 ) -> float | None:
     """How much more the gyros turn the measured gravity than the accelerometers see it turn, at rest.
 
-    Over consecutive windows at rest (a GNSS epoch slower than 0.3 m/s within 1 s: there the
-    specific force is gravity, which a multirotor's thrust in flight is not), the gyros' rotation
+    Over consecutive windows at rest (a GNSS epoch slower than 0.3 m/s within 1 s and a steady
+    specific force, ``STEADY_ACCEL_STD``: there it is gravity, which a multirotor's thrust in hover
+    or flight is not), the gyros' rotation
     of the first window's ``f`` into the next (``turned``) against the angle between the two
     (``seen``, at least 1 deg): the median ratio over the windows where the gyros turn ``f`` by more
     than 10 deg; None when fewer than three do. A gyro in rad/s at rest turns ``f`` by far less than
@@ -160,7 +171,11 @@ def _gyro_gravity_ratio(
     tc = t[: k * m].reshape(k, m).mean(axis=1)
     j = np.clip(np.searchsorted(rest_t, tc), 1, max(len(rest_t) - 1, 1))
     near_rest = np.minimum(np.abs(rest_t[j] - tc), np.abs(rest_t[j - 1] - tc)) < 1.0
-    near_g = (np.abs(norm - GRAVITY) < 1.5) & near_rest
+    # at rest the specific force is steady: a hovering multirotor's (thrust, along the body z
+    # whatever the gyros turn) shakes by about 1 m/s^2 at 1 s windows, one on the ground by 0.01-0.03
+    # (the ArduCopter log: a GNSS shift of 64 ms made its hover windows "at rest" and the ratio 7)
+    steady = _f_std(accel[: k * m].reshape(k, m, 3)) < STEADY_ACCEL_STD
+    near_g = (np.abs(norm - GRAVITY) < 1.5) & near_rest & steady
     ratios = []
     for i in range(k - 1):
         if not (near_g[i] and near_g[i + 1]):
