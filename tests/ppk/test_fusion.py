@@ -291,3 +291,24 @@ def test_separation_statistics_needs_qc_columns() -> None:
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(11)
+
+
+def test_choosing_a_pass_without_gnss_near_the_span_takes_the_smaller_covariance_silently() -> None:
+    """No GNSS NIS near a separation span (a station-only stretch): the pass with the smaller
+    causal covariance is trusted, and numpy's "Mean of empty slice" warning no longer reaches the
+    user (it was printed on such spans)."""
+    import warnings
+
+    from fgnav.ppk.fusion import _choose
+
+    t = np.arange(0.0, 20.0)
+    R = np.tile(np.eye(3), (len(t), 1, 1))
+    p = np.zeros((len(t), 3))
+    fw = _pass(t, R, p, 0.5, backward=False)
+    bw = _pass(t, R, p, 0.2, backward=True)
+    fw = dataclasses.replace(fw, gnss_nis=np.full(len(t), np.nan))
+    bw = dataclasses.replace(bw, gnss_nis=np.full(len(t), np.nan))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert _choose(fw, bw, 5, 9, t) == (-1, "smaller covariance")
+        assert _choose(bw, fw, 5, 9, t) == (1, "smaller covariance")

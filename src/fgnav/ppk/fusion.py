@@ -548,6 +548,12 @@ def spans(flag: np.ndarray) -> list[tuple[int, int]]:
     return [(a, b - 1) for a, b in true_runs(flag)]
 
 
+def _finite_mean(x: FloatArray) -> float:
+    """Mean of the finite values of ``x``; NaN (and no numpy warning) when there are none."""
+    v = x[np.isfinite(x)]
+    return float(v.mean()) if v.size else math.nan
+
+
 def _choose(fw: PassResult, bw: PassResult, lo: int, hi: int, t: FloatArray, pad_s: float = 10.0) -> tuple[int, str]:
     """Which pass to trust on keyframes ``lo..hi``: +1 forward, -1 backward, with the reason."""
     ok_f, ok_b = bool(fw.consistent[lo : hi + 1].all()), bool(bw.consistent[lo : hi + 1].all())
@@ -558,12 +564,11 @@ def _choose(fw: PassResult, bw: PassResult, lo: int, hi: int, t: FloatArray, pad
             else (-1, "the forward window failed its GNSS check")
         )
     near = (t >= t[lo] - pad_s) & (t <= t[hi] + pad_s)
-    with np.errstate(invalid="ignore"):
-        s_f, s_b = np.nanmean(np.where(near, fw.gnss_nis, np.nan)), np.nanmean(np.where(near, bw.gnss_nis, np.nan))
+    s_f, s_b = _finite_mean(fw.gnss_nis[near]), _finite_mean(bw.gnss_nis[near])
     if np.isfinite(s_f) and np.isfinite(s_b) and s_f != s_b:
         return (1, f"GNSS NIS {s_f:.2f} vs {s_b:.2f}") if s_f < s_b else (-1, f"GNSS NIS {s_b:.2f} vs {s_f:.2f}")
-    tr_f = np.nanmean(np.einsum("nii->n", fw.causal.cov[lo : hi + 1, 3:6, 3:6]))
-    tr_b = np.nanmean(np.einsum("nii->n", bw.causal.cov[lo : hi + 1, 3:6, 3:6]))
+    tr_f = _finite_mean(np.einsum("nii->n", fw.causal.cov[lo : hi + 1, 3:6, 3:6]))
+    tr_b = _finite_mean(np.einsum("nii->n", bw.causal.cov[lo : hi + 1, 3:6, 3:6]))
     return (1, "smaller covariance") if not tr_b < tr_f else (-1, "smaller covariance")
 
 
