@@ -7,6 +7,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Protocol
 
+import numpy as np
+
 from fgnav._typing import FloatArray
 from fgnav.core.state import NavStates
 
@@ -40,3 +42,11 @@ class MeasurementModel(Protocol):
     def residual(self, z_hat: FloatArray, z: FloatArray) -> FloatArray:
         """(N, m) ``z_hat - z`` on the measurement's manifold (angles wrapped)."""
         ...
+
+
+class VectorResidual:
+    """``residual`` of a model whose measurement is a plain vector: ``z_hat - z``."""
+
+    def residual(self, z_hat: FloatArray, z: FloatArray) -> FloatArray:
+        """``z_hat - z``."""
+        return np.asarray(z_hat, np.float64) - np.asarray(z, np.float64)

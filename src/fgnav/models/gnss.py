@@ -20,7 +20,7 @@ import numpy as np
 from fgnav._typing import Array3, FloatArray
 from fgnav.core.state import NAV_DIM, NavStates
 from fgnav.frames import skew_rows
-from fgnav.models.base import Linearized
+from fgnav.models.base import Linearized, VectorResidual
 
 
 def _rows(a: FloatArray, n: int) -> Array3:
@@ -29,7 +29,7 @@ def _rows(a: FloatArray, n: int) -> Array3:
 
 
 @dataclass(frozen=True)
-class GnssPositionModel:
+class GnssPositionModel(VectorResidual):
     """Antenna position ``p + R l`` in ENU [m].
 
     Attributes:
@@ -57,13 +57,9 @@ class GnssPositionModel:
         """(N, 3, 3) Jacobian with respect to the lever arm: ``R``."""
         return np.asarray(x.enu_R_body)
 
-    def residual(self, z_hat: FloatArray, z: FloatArray) -> FloatArray:
-        """``z_hat - z``."""
-        return np.asarray(z_hat, np.float64) - np.asarray(z, np.float64)
-
 
 @dataclass(frozen=True)
-class GnssVelocityModel:
+class GnssVelocityModel(VectorResidual):
     """Antenna velocity ``v + R (w_nb x l)`` in ENU [m/s].
 
     Attributes:
@@ -97,13 +93,9 @@ class GnssVelocityModel:
         out: FloatArray = x.enu_R_body @ skew_rows(_rows(self.omega_nb_body, len(x)))
         return out
 
-    def residual(self, z_hat: FloatArray, z: FloatArray) -> FloatArray:
-        """``z_hat - z``."""
-        return np.asarray(z_hat, np.float64) - np.asarray(z, np.float64)
-
 
 @dataclass(frozen=True)
-class GnssPositionShifted:
+class GnssPositionShifted(VectorResidual):
     """Antenna position ``delta_s`` after the state, IMU-propagated: a GNSS epoch whose clock lags the IMU's.
 
     ``p + R l + delta (v + R (w x l)) + delta^2 / 2 (R f + g)``, second order in ``delta``
@@ -163,13 +155,9 @@ class GnssPositionShifted:
         out: FloatArray = x.enu_v + np.einsum("nij,nj->ni", x.enu_R_body, body_dot) + d * self._g()
         return out[:, :, None]
 
-    def residual(self, z_hat: FloatArray, z: FloatArray) -> FloatArray:
-        """``z_hat - z``."""
-        return np.asarray(z_hat, np.float64) - np.asarray(z, np.float64)
-
 
 @dataclass(frozen=True)
-class GnssVelocityShifted:
+class GnssVelocityShifted(VectorResidual):
     """Antenna velocity ``delta_s`` after the state: ``v + R (w x l) + delta (R f + g)`` [m/s].
 
     Attributes:
@@ -212,7 +200,3 @@ class GnssVelocityShifted:
         g = np.array([0.0, 0.0, -self.gravity])
         out: FloatArray = np.einsum("nij,nj->ni", x.enu_R_body, _rows(self.accel_body, len(x))) + g
         return out[:, :, None]
-
-    def residual(self, z_hat: FloatArray, z: FloatArray) -> FloatArray:
-        """``z_hat - z``."""
-        return np.asarray(z_hat, np.float64) - np.asarray(z, np.float64)

@@ -17,11 +17,11 @@ import numpy as np
 from fgnav._typing import Array3, FloatArray
 from fgnav.core.state import NAV_DIM, NavStates
 from fgnav.frames import skew_rows
-from fgnav.models.base import Linearized
+from fgnav.models.base import Linearized, VectorResidual
 
 
 @dataclass(frozen=True)
-class NonHolonomicModel:
+class NonHolonomicModel(VectorResidual):
     """Lateral and vertical body-frame velocity of the no-slip point [m/s].
 
     Attributes:
@@ -50,7 +50,3 @@ class NonHolonomicModel:
         H[:, :, :3] = skew_rows(self._body_velocity(x))
         H[:, :, 6:] = np.transpose(x.enu_R_body, (0, 2, 1))
         return Linearized(z=self.predict(x), H=H[:, 1:3, :])
-
-    def residual(self, z_hat: FloatArray, z: FloatArray) -> FloatArray:
-        """``z_hat - z``."""
-        return np.asarray(z_hat, np.float64) - np.asarray(z, np.float64)

@@ -10,11 +10,11 @@ import numpy as np
 
 from fgnav._typing import FloatArray
 from fgnav.core.state import NAV_DIM, NavStates
-from fgnav.models.base import Linearized
+from fgnav.models.base import Linearized, VectorResidual
 
 
 @dataclass(frozen=True)
-class ZeroVelocityModel:
+class ZeroVelocityModel(VectorResidual):
     """``z = v`` [m/s]; the factor graphs use gtsam's ``PriorFactorVector`` on ``V`` (the same model)."""
 
     dim: int = 3
@@ -28,7 +28,3 @@ class ZeroVelocityModel:
         H = np.zeros((len(x), 3, NAV_DIM))
         H[:, :, 6:] = np.eye(3)
         return Linearized(z=self.predict(x), H=H)
-
-    def residual(self, z_hat: FloatArray, z: FloatArray) -> FloatArray:
-        """``z_hat - z``."""
-        return np.asarray(z_hat, np.float64) - np.asarray(z, np.float64)
