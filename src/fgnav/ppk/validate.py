@@ -135,12 +135,6 @@ STEADY_ACCEL_STD = 0.25
 """Largest standard deviation of one accelerometer axis within a window at rest [m/s^2]."""
 
 
-def _f_std(windows: np.ndarray) -> np.ndarray:
-    """(k,) largest per-axis standard deviation of the specific force in each of (k, m, 3) windows."""
-    out: np.ndarray = windows.std(axis=1).max(axis=1)
-    return out
-
-
 def _gyro_gravity_ratio(
     t: np.ndarray, accel: np.ndarray, gyro: np.ndarray, rest_t: np.ndarray, window_s: float = 1.0
 ) -> float | None:
@@ -163,7 +157,8 @@ def _gyro_gravity_ratio(
     k = n // m
     if k < 3:
         return None
-    f = accel[: k * m].reshape(k, m, 3).mean(axis=1)
+    windows = accel[: k * m].reshape(k, m, 3)
+    f = windows.mean(axis=1)
     steps = exp_so3(gyro[1 : k * m] * np.diff(t[: k * m])[:, None])
     C = prefix_products(np.concatenate([np.eye(3)[None], steps]))  # body attitude change since the start
     Ck = C[m // 2 :: m][:k]
@@ -174,7 +169,7 @@ def _gyro_gravity_ratio(
     # at rest the specific force is steady: a hovering multirotor's (thrust, along the body z
     # whatever the gyros turn) shakes by about 1 m/s^2 at 1 s windows, one on the ground by 0.01-0.03
     # (the ArduCopter log: a GNSS shift of 64 ms made its hover windows "at rest" and the ratio 7)
-    steady = _f_std(accel[: k * m].reshape(k, m, 3)) < STEADY_ACCEL_STD
+    steady = windows.std(axis=1).max(axis=1) < STEADY_ACCEL_STD
     near_g = (np.abs(norm - GRAVITY) < 1.5) & near_rest & steady
     ratios = []
     for i in range(k - 1):
