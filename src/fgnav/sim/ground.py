@@ -14,8 +14,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.signal import lfilter
 
-from fgnav.frames import rpy2matrix
+from fgnav.frames import rpy2matrices
 from fgnav.rig import VehicleKind
 from fgnav.sim.multirotor import DEG, MultirotorFlight, MultirotorNoise, _finish
 
@@ -49,12 +50,11 @@ def ground_drive(
     w = rng.normal(0.0, slip_sigma * math.sqrt(1 - phi * phi), len(t))
     slip = np.empty(len(t))
     slip[0] = rng.normal(0.0, slip_sigma)
-    for k in range(1, len(t)):
-        slip[k] = phi * slip[k - 1] + w[k]
+    slip[1:] = lfilter([1.0], [1.0, -phi], w[1:], zi=[phi * slip[0]])[0]  # slip[k] = phi slip[k-1] + w[k]
     # smooth the white-driven slip so the IMU sees a differentiable velocity
     ker = np.ones(int(noise.imu_rate_hz // 2)) / int(noise.imu_rate_hz // 2)
     slip = np.convolve(slip, ker, mode="same")
-    R = np.stack([rpy2matrix(0.0, float(p), float(y)) for p, y in zip(pitch, chi, strict=True)])
+    R = rpy2matrices(np.column_stack([np.zeros_like(pitch), pitch, chi]))
     v_body = np.column_stack([s, slip, np.zeros_like(s)])
     v = np.einsum("nij,nj->ni", R, v_body)
     return _finish(t, v, chi, noise, rng, f"ground {speed:g} m/s", R=R, vehicle=VehicleKind.GROUND)
