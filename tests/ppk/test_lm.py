@@ -55,7 +55,9 @@ def test_lm_equals_gtsam_levenberg_marquardt(rng: np.random.Generator) -> None:
     block = GnssPositionBlock(
         x_keys=x_keys(np.arange(12)), z=z, sigma=sigma, source=np.arange(12), lever=lever, loss=loss
     )
-    ours = optimize(graph, init, LmParams(max_iterations=200, relative_tolerance=1e-12), blocks=[block])
+    # the oracle's stopping rule: relative 1e-12, absolute 1e-14
+    lm = LmParams(max_iterations=200, relative_tolerance=1e-12, absolute_tolerance=1e-14)
+    ours = optimize(graph, init, lm, blocks=[block])
     assert ours.status is LmStatus.CONVERGED
     assert ours.final_error == pytest.approx(oracle.error(expected), rel=1e-8)
     for i in range(12):

@@ -70,9 +70,10 @@ class LmParams:
         relative_tolerance: stop when the cost falls by less than this fraction.
         lambda_initial: initial damping.
         lambda_max: give up increasing the damping past this.
-        absolute_tolerance: when no step lowers the cost, a decrease promised by the linear model
-            below this (or below ``max(relative_tolerance, 1e-6)`` of the cost) means convergence
-            (round-off at the minimum), above it a failure (gtsam's ``absoluteErrorTol``).
+        absolute_tolerance: an accepted step that lowers the cost by less than this converges; when
+            no step lowers the cost, a decrease promised by the linear model below this (or below
+            ``max(relative_tolerance, 1e-6)`` of the cost) means convergence (round-off at the
+            minimum), above it a failure (gtsam's ``absoluteErrorTol``).
     """
 
     max_iterations: int = 30
@@ -162,6 +163,11 @@ def colamd_ordering(gfg: gtsam.GaussianFactorGraph, last: Sequence[int] = ()) ->
     return gtsam.Ordering.ColamdConstrainedLastGaussianFactorGraph(gfg, kv)
 
 
+def _snap(lam: float) -> float:
+    """``lam`` on a grid of quarter decades (each damping's priors are built once and cached)."""
+    return float(10.0 ** (round(4.0 * math.log10(lam)) / 4.0))
+
+
 def optimize(
     graph: gtsam.NonlinearFactorGraph,
     values: gtsam.Values,
@@ -198,7 +204,8 @@ def optimize(
         first = linearize(graph, blocks, current)
         ordering = colamd_ordering(first, last_keys)
     e0 = err
-    lam = p.lambda_initial
+    lam = _snap(p.lambda_initial)
+    nu = 2.0
     history = []
     it = 0
     nodes, singles = _node_groups(keys, dim_of)
@@ -211,7 +218,7 @@ def optimize(
     damping_cache: dict[float, gtsam.GaussianFactorGraph] = {}
 
     def damping(lam: float) -> gtsam.GaussianFactorGraph:
-        # lambda moves in powers of ten: build each set of damping priors once; one factor per
+        # lambda moves on a grid of quarter decades: build each set of damping priors once; one factor per
         # keyframe (its pose, velocity and bias: the same quadratic as three, a third of the factors)
         key = round(math.log10(lam), 6)
         if key not in damping_cache:
@@ -254,7 +261,8 @@ def optimize(
             if np.isfinite(new_err) and new_err <= err:
                 accepted = True
                 break
-            lam *= 10.0
+            lam = _snap(lam * nu)  # Nielsen: each further rejection raises the damping faster
+            nu *= 2.0
         if not accepted:
             # no step lowers the cost: converged if the model promised no measurable decrease either
             # (a floor of 1e-6 of the cost: below it the promise is round-off near the minimum)
@@ -265,12 +273,21 @@ def optimize(
                 status = LmStatus.CONVERGED if promised <= floor else LmStatus.STUCK
             logger.debug("LM: damping reached %g without decrease (promised %.3g); %s", lam, promised, status.value)
             break
-        rel = (err - new_err) / max(err, 1e-300)
+        decrease = err - new_err
+        rel = decrease / max(err, 1e-300)
+        # Nielsen's update from the gain ratio (actual over predicted decrease of the undamped model):
+        # a step the model predicts well lowers the damping (by 3 at most), a poor one raises it (by 2
+        # at most). Dividing by 10 after every accepted step made it alternate between a rejected and an
+        # accepted damping a decade apart and crawl: 30 iterations of 0.6-1 % each on the Husky bag
+        predicted = float(gfg.error(zero) - gfg.error(delta))
+        rho = decrease / predicted if predicted > 0 else 1.0
         current, err = trial, new_err
         history.append(err)
-        lam = max(lam / 10.0, 1e-12)
+        lam = max(_snap(lam * max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)), 1e-12)
+        nu = 2.0
         logger.debug("LM iteration %d: error %.6g (rel decrease %.2e, lambda %.1e)", it, err, rel, lam)
-        if rel < p.relative_tolerance:
+        if rel < p.relative_tolerance or decrease <= p.absolute_tolerance:
+            # as gtsam's checkConvergence: a relative or an absolute decrease below its tolerance
             status = LmStatus.CONVERGED
             break
     if forget:
