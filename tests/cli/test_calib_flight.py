@@ -48,3 +48,13 @@ def test_time_into_imu_and_refine_dry_run(tmp_path: Path) -> None:
     assert "laser1" in r.output and "range bias" in r.output
     assert left.read_text() == text  # dry run: nothing written
     assert "flight_refine" not in yaml.safe_load(text)["calibration"]
+
+
+def test_time_refuses_a_drift_moved_into_the_imu(tmp_path: Path) -> None:
+    sc = PaperScenario(seed=5, duration_s=120.0, radar=False)
+    paths = write_simulation(simulate_paper_flight(sc), tmp_path)
+    before = paths["rig"].read_text()
+    args = ["calib", "time", str(paths["flight"]), "--rig", str(paths["rig"]), "--yes", "--drift", "--into-imu"]
+    r = CliRunner().invoke(cli, args)
+    assert r.exit_code == 2 and "a drift stays with its sensor" in r.output and "Traceback" not in r.output
+    assert paths["rig"].read_text() == before

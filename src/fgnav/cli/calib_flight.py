@@ -70,7 +70,11 @@ def refine(flight: Path, rig_path: Path, max_node_spacing_s: float, yes: bool, d
 @click.command("time")
 @click.argument("flight", type=click.Path(exists=True, path_type=Path))
 @_RIG
-@click.option("--drift", is_flag=True, help="Also estimate a linear drift per sensor (reported, not written).")
+@click.option(
+    "--drift",
+    is_flag=True,
+    help="Also estimate a linear clock drift per sensor (written as time_drift_ppm; the offsets then hold mid-flight).",
+)
 @click.option(
     "--into-imu",
     is_flag=True,
@@ -91,6 +95,8 @@ def time_offsets(
     from fgnav.ppk.refine import apply_time_offsets, estimate_time_offsets
     from fgnav.rig import load_rig
 
+    if drift and into_imu:
+        raise click.UsageError("--into-imu moves a constant offset to the IMU; a drift stays with its sensor")
     rig = load_rig(rig_path)
     res = estimate_time_offsets(
         load_flight(flight), rig, drift=drift, options=BatchOptions(max_node_spacing_s=max_node_spacing_s)
@@ -101,7 +107,9 @@ def time_offsets(
         old = rig.gnss.time_offset_s if s == "gnss" else rig.station(s).time_offset_s
         line = f"{s:9s} {old:+9.4f}   {v:+12.4f}   {res.sigma_s[s] * 1e3:10.2f}   {'yes' if res.observed[s] else 'NO'}"
         if s in res.drift:
-            line += f"   drift {res.drift[s][0] * 1e6:+.1f} +- {res.drift[s][1] * 1e6:.1f} ppm"
+            epoch = res.rig.gnss.time_drift_epoch_s if s == "gnss" else res.rig.station(s).time_drift_epoch_s
+            d_ppm, s_ppm = res.drift[s][0] * 1e6, res.drift[s][1] * 1e6
+            line += f"   drift {d_ppm:+.1f} +- {s_ppm:.1f} ppm (the offset at t = {epoch:.3f} s)"
         click.echo(line)
     new = res.rig
     if "gnss" in res.offset_s:

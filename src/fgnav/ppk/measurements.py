@@ -23,7 +23,7 @@ from fgnav.frames import geodetic2enu
 from fgnav.io.flight import Flight
 from fgnav.models.station import StationAerModel
 from fgnav.ppk.align.model import AttitudeSeries, HeadingSeries, MagSeries
-from fgnav.rig import Rig, Station, StationKind
+from fgnav.rig import GnssConfig, Rig, Station, StationKind
 
 logger = logging.getLogger(__name__)
 
@@ -144,6 +144,22 @@ def as_streams(flight: Flight | FlightStreams) -> FlightStreams:
     return flight if isinstance(flight, FlightStreams) else flight.typed()
 
 
+def sensor_times(fs: FlightStreams, stamp_ns: Any, sensor: GnssConfig | Station) -> FloatArray:
+    """Solver times [s] of an aiding sensor's stamps with its clock corrected.
+
+    ``t + time_offset_s + 1e-6 time_drift_ppm (t - epoch)``, the epoch being the sensor's
+    ``time_drift_epoch_s`` or, without one, the flight's first IMU sample (``docs/rig.md``).
+    """
+    t = fs.t_s(stamp_ns)
+    out: FloatArray = t + sensor.time_offset_s
+    if sensor.time_drift_ppm != 0.0:
+        epoch = sensor.time_drift_epoch_s
+        if epoch is None:
+            epoch = float(fs.t_s(fs.imu.stamp_ns[:1])[0])
+        out = out + 1e-6 * sensor.time_drift_ppm * (t - epoch)
+    return out
+
+
 def collect(flight: Flight | FlightStreams, rig: Rig) -> Measurements:
     """Convert the flight's aiding streams into ENU measurements with calibrated channels.
 
@@ -163,7 +179,7 @@ def collect(flight: Flight | FlightStreams, rig: Rig) -> Measurements:
     gnss = None
     if g is not None and len(g):
         cfg = rig.gnss
-        t = fs.t_s(g.stamp_ns) + cfg.time_offset_s
+        t = sensor_times(fs, g.stamp_ns, cfg)
         enu = geodetic2enu(g.lat_deg, g.lon_deg, g.h_m, origin)
         sig_w = np.tile(np.array(cfg.sigma_pos), (len(g), 1))
         if g.sigma_enu_p is not None:
@@ -214,7 +230,6 @@ def collect(flight: Flight | FlightStreams, rig: Rig) -> Measurements:
                 f"flight's {kind.value} data has no 'station' column"
             )
         raw = ts.raw_aer
-        t_all = fs.t_s(ts.stamp_ns)
         for sid in np.unique(ids):
             st = rig.station(str(sid))
             if st.kind is not kind:
@@ -226,7 +241,9 @@ def collect(flight: Flight | FlightStreams, rig: Rig) -> Measurements:
             model = StationAerModel(
                 enu_p_station=st.enu_p_station(origin), enu_R_station=st.R, body_p_target=np.array(st.body_p_target)
             )
-            tracks.append(TrackData(station=st, model=model, t_s=t_all[sel] + st.time_offset_s, z=z, sigma=sigma))
+            tracks.append(
+                TrackData(station=st, model=model, t_s=sensor_times(fs, ts.stamp_ns[sel], st), z=z, sigma=sigma)
+            )
     att, mag, head = alignment_streams(fs, rig)
     return Measurements(
         origin=origin,
@@ -262,7 +279,7 @@ def alignment_streams(
     h = fs.heading
     if h is not None and len(h.stamp_ns):
         sy = np.where(np.isfinite(h.sigma_yaw_rad), h.sigma_yaw_rad, 0.5 * math.pi / 180)
-        head = HeadingSeries(t_s=fs.t_s(h.stamp_ns) + rig.gnss.time_offset_s, yaw=h.yaw_rad, sigma_yaw=sy)
+        head = HeadingSeries(t_s=sensor_times(fs, h.stamp_ns, rig.gnss), yaw=h.yaw_rad, sigma_yaw=sy)
     return att, mag, head
 
 

@@ -21,11 +21,13 @@ from __future__ import annotations
 import dataclasses
 import logging
 from dataclasses import dataclass, field
+from typing import Any
 
 from fgnav.core.streams import FlightStreams
 from fgnav.errors import SolverError
 from fgnav.io.flight import Flight
 from fgnav.ppk.batch import BatchOptions, solve_batch
+from fgnav.ppk.measurements import as_streams
 from fgnav.ppk.problem.extra import StateEstimate
 from fgnav.ppk.solution import Solution
 from fgnav.rig import Channel, Rig
@@ -118,7 +120,8 @@ class TimeOffsets:
         offset_s: per sensor (``gnss`` or station id), the offset to add to its stamps [s]
             (the rig's ``time_offset_s`` after the estimate).
         sigma_s: their 1-sigma [s].
-        drift: per sensor, the drift [s/s] and its sigma when estimated (not written to the rig).
+        drift: per sensor, the drift [s/s] and its sigma when estimated (written to the rig as
+            ``time_drift_ppm`` with ``time_drift_epoch_s`` mid-flight, where ``offset_s`` holds).
         observed: per sensor, whether the flight determined it.
         rig: the input rig with the offsets written (:func:`apply_time_offsets`).
         iterations: solves run.
@@ -147,15 +150,42 @@ def current_time_offset(rig: Rig, sensor: str) -> float:
     return float(rig.gnss.time_offset_s if sensor == "gnss" else rig.station(sensor).time_offset_s)
 
 
-def apply_time_offsets(rig: Rig, offsets: dict[str, float]) -> Rig:
-    """The rig with ``offsets`` (per sensor, the stamps' total offset [s]) written."""
-    gnss = rig.gnss
-    if "gnss" in offsets:
-        gnss = dataclasses.replace(gnss, time_offset_s=float(offsets["gnss"]))
-    stations = tuple(
-        dataclasses.replace(s, time_offset_s=float(offsets[s.id])) if s.id in offsets else s for s in rig.stations
-    )
-    return dataclasses.replace(rig, gnss=gnss, stations=stations)
+def apply_time_offsets(
+    rig: Rig, offsets: dict[str, float], drifts: dict[str, tuple[float, float]] | None = None
+) -> Rig:
+    """The rig with ``offsets`` (per sensor, the stamps' total offset [s]) written.
+
+    ``drifts``: per sensor, ``(time_drift_ppm, time_drift_epoch_s)`` written as well (the offset
+    then holds at that epoch); sensors not named keep their drift.
+    """
+    drifts = drifts or {}
+
+    def one(c: Any, name: str) -> Any:
+        if name not in offsets:
+            return c
+        c = dataclasses.replace(c, time_offset_s=float(offsets[name]))
+        if name in drifts:
+            ppm, epoch = drifts[name]
+            c = dataclasses.replace(c, time_drift_ppm=float(ppm), time_drift_epoch_s=float(epoch))
+        return c
+
+    return dataclasses.replace(rig, gnss=one(rig.gnss, "gnss"), stations=tuple(one(s, s.id) for s in rig.stations))
+
+
+def _sensor(rig: Rig, name: str) -> Any:
+    return rig.gnss if name == "gnss" else rig.station(name)
+
+
+def _drift_update(rig: Rig, est: StateEstimate, t_first_s: float) -> tuple[float, tuple[float, float]]:
+    """A drift solve's correction ``T0 + T1 (t - t_ref)`` added to the sensor's rig clock model.
+
+    Returns the new ``time_offset_s`` (at ``t_ref``) and ``(time_drift_ppm, time_drift_epoch_s=t_ref)``.
+    """
+    c = _sensor(rig, est.state.sensor)
+    t_ref = est.state.reference_t_s
+    epoch = t_first_s if c.time_drift_epoch_s is None else c.time_drift_epoch_s
+    offset = c.time_offset_s + 1e-6 * c.time_drift_ppm * (t_ref - epoch) + float(est.value[0])
+    return offset, (c.time_drift_ppm + 1e6 * float(est.value[1]), t_ref)
 
 
 def options_estimate_noise(options: BatchOptions | None) -> bool:
@@ -178,13 +208,18 @@ def estimate_time_offsets(
     Args:
         flight: the flight.
         rig: the rig; its ``time_offset_s`` values are the starting point.
-        drift: also estimate a linear drift per sensor (reported, not written).
+        drift: also estimate a linear drift per sensor (written as ``time_drift_ppm``; the offsets
+            then hold at ``time_drift_epoch_s``, mid-flight).
         max_iterations: most solves.
         tol_s: stop when every correction is below this [s].
         options: batch options (``time_offsets`` and ``marginals`` are forced on).
     """
     opts = dataclasses.replace(options or BatchOptions(), time_offsets=True, time_drift=drift, marginals=True)
     cur = rig
+    if drift:
+        fs = as_streams(flight)
+        t_imu = fs.t_s(fs.imu.stamp_ns[[0, -1]])
+        t_first, half = float(t_imu[0]), 0.5 * float(t_imu[1] - t_imu[0])
     history: list[dict[str, float]] = []
     sol: Solution | None = None
     est: list[StateEstimate] = []
@@ -196,7 +231,13 @@ def estimate_time_offsets(
             raise SolverError("no time-offset state: the flight has no aiding measurement")
         corr = {e.state.sensor: float(e.value[0]) for e in est}
         history.append(corr)
-        cur = apply_time_offsets(cur, {s: current_time_offset(cur, s) + c for s, c in corr.items()})
+        if drift:
+            upd = {e.state.sensor: _drift_update(cur, e, t_first) for e in est}
+            cur = apply_time_offsets(cur, {s: u[0] for s, u in upd.items()}, {s: u[1] for s, u in upd.items()})
+            # a drift correction moves the offset by up to T1 * half the flight at its ends
+            corr = {e.state.sensor: abs(float(e.value[0])) + abs(float(e.value[1])) * half for e in est}
+        else:
+            cur = apply_time_offsets(cur, {s: current_time_offset(cur, s) + c for s, c in corr.items()})
         converged = max(abs(c) for c in corr.values()) < tol_s
         ns = sol.diagnostics.get("noise_scale")
         if opts.noise_scale is None and opts.noise_estimation and ns:
@@ -227,6 +268,8 @@ def estimate_time_offsets(
         iterations=len(history),
         history=history,
         solution=sol,
-        drift={e.state.sensor: (float(e.value[1]), float(e.sigma[1])) for e in est} if drift else {},
+        drift={e.state.sensor: (1e-6 * _sensor(cur, e.state.sensor).time_drift_ppm, float(e.sigma[1])) for e in est}
+        if drift
+        else {},
         warnings=tuple(warns),
     )

@@ -24,6 +24,7 @@ import numpy as np
 from fgnav.core.streams import FlightStreams
 from fgnav.errors import SolverError
 from fgnav.frames import exp_so3, geodetic2enu, prefix_products
+from fgnav.ppk.measurements import sensor_times
 from fgnav.rig import Rig
 
 MAX_ORIGIN_DISTANCE_M = 50_000.0
@@ -59,7 +60,7 @@ def check_inputs(fs: FlightStreams, rig: Rig) -> None:
     if g is None or not len(g):
         _check_gyro(t, imu.accel_imu, imu.gyro_imu, None)
         return
-    tg = fs.t_s(g.stamp_ns) + rig.gnss.time_offset_s
+    tg = sensor_times(fs, g.stamp_ns, rig.gnss)
     _check_times(t, tg)
     _check_gyro(t, imu.accel_imu, imu.gyro_imu, _rest_times(tg, g.lat_deg, g.lon_deg, g.h_m, g.enu_v_ant))
     _check_radians(tg, g.lat_deg, g.lon_deg, g.h_m, g.enu_v_ant)

@@ -47,6 +47,7 @@ LIMITS: dict[str, tuple[float, float]] = {
     "bias_m_s2": (-100.0, 100.0),
     "bias_deg_s": (-1000.0, 1000.0),
     "time_offset_s": (-3600.0, 3600.0),
+    "time_drift_ppm": (-1.0e4, 1.0e4),
     "lever_arm_m": (-100.0, 100.0),
     "target_lever_arm_m": (-100.0, 100.0),
     "sigma_pos_m": (0.0, 1000.0),
@@ -91,6 +92,15 @@ def _num(value: Any, *, where: str, positive: bool = False, nonneg: bool = False
     if lim is not None and not lim[0] <= v <= lim[1]:
         raise RigError(f"{where}: {value!r} is outside the plausible range [{lim[0]:g}, {lim[1]:g}]")
     return v
+
+
+def _drift(sec: Any, where: str) -> dict[str, Any]:
+    """``time_drift_ppm`` and ``time_drift_epoch_s`` of a GNSS or station section (epoch: null or a number)."""
+    epoch = sec.get("time_drift_epoch_s", None)
+    return {
+        "time_drift_ppm": _num(sec.get("time_drift_ppm", 0.0), where=f"{where}.time_drift_ppm"),
+        "time_drift_epoch_s": None if epoch is None else _num(epoch, where=f"{where}.time_drift_epoch_s"),
+    }
 
 
 def _show(value: Any) -> str:
@@ -268,6 +278,7 @@ def _station(raw: Any, where: str) -> Station:
         elevation=_channel(sec.sub("elevation"), "bias_deg", "sigma_deg", DEG, d.elevation),
         robust=_loss(sec.sub("robust"), d.robust),
         time_offset_s=_num(sec.get("time_offset_s", 0.0), where=f"{where}.time_offset_s"),
+        **_drift(sec, where),
     )
     sec.done()
     return st
@@ -361,6 +372,7 @@ def rig_from_dict(data: Any, *, source: str = "<rig>") -> Rig:
         use_velocity=_bool(g.get("use_velocity", True), where=f"{g.where}.use_velocity"),
         robust=_loss(g.sub("robust"), d_g.robust),
         time_offset_s=_num(g.get("time_offset_s", 0.0), where=f"{g.where}.time_offset_s"),
+        **_drift(g, g.where),
     )
     for name, v in (("sigma_pos_m", gnss.sigma_pos), ("sigma_vel_m_s", gnss.sigma_vel)):
         if min(v) <= 0:

@@ -193,7 +193,11 @@ class GnssConfig:
         correlation_time_s: its correlation time [s] (0: no correlated component).
         use_velocity: whether GNSS velocities (when present) are used.
         robust: robust loss on the position factor.
-        time_offset_s: added to GNSS stamps [s].
+        time_offset_s: added to GNSS stamps [s] (at ``time_drift_epoch_s`` when a drift is set).
+        time_drift_ppm: linear clock drift of the GNSS stamps against the IMU clock [1e-6 s/s]: the
+            offset added at flight time ``t`` is ``time_offset_s + 1e-6 time_drift_ppm (t - epoch)``.
+        time_drift_epoch_s: the epoch of the drift, in the flight's time base (its ``t`` column) [s];
+            None: the flight's first IMU sample.
     """
 
     lever_arm: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -204,6 +208,8 @@ class GnssConfig:
     use_velocity: bool = True
     robust: RobustLoss = RobustLoss(LossKind.HUBER, 3.0)
     time_offset_s: float = 0.0
+    time_drift_ppm: float = 0.0
+    time_drift_epoch_s: float | None = None
 
 
 @dataclass(frozen=True)
@@ -255,7 +261,10 @@ class Station:
         azimuth: azimuth channel (bias in rad; sigma polynomial in rad).
         elevation: elevation channel (bias in rad; sigma polynomial in rad).
         robust: robust loss applied to the range factor and, separately, to the angle factor.
-        time_offset_s: added to this station's stamps [s].
+        time_offset_s: added to this station's stamps [s] (at ``time_drift_epoch_s`` when a drift is set).
+        time_drift_ppm: linear clock drift of this station's stamps against the IMU clock [1e-6 s/s]
+            (as :class:`GnssConfig`).
+        time_drift_epoch_s: the epoch of the drift in the flight's time base [s]; None: the first IMU sample.
     """
 
     id: str
@@ -269,6 +278,8 @@ class Station:
     elevation: Channel = Channel(sigma_poly=(0.05 * DEG, 0.0, 0.0))
     robust: RobustLoss = RobustLoss(LossKind.HUBER, 2.5)
     time_offset_s: float = 0.0
+    time_drift_ppm: float = 0.0
+    time_drift_epoch_s: float | None = None
 
     def enu_p_station(self, origin: tuple[float, float, float]) -> Vec3:
         """Station position in the ENU frame at ``origin`` (lat°, lon°, h m) [m]."""

@@ -10,7 +10,7 @@ from typing import Any
 import yaml
 
 from fgnav.atomic import atomic_write_text
-from fgnav.rig.schema import DEG, Channel, Rig
+from fgnav.rig.schema import DEG, Channel, GnssConfig, Rig, Station
 
 
 def _l(v: Any, unit: float = 1.0) -> list[float]:
@@ -25,6 +25,16 @@ def _channel_dict(c: Channel, bias_key: str, sigma_key: str, unit: float) -> dic
         "scale_sigma": float(c.scale_sigma),
         bias_key.replace("bias_", "bias_sigma_"): float(c.bias_sigma) / unit,
     }
+
+
+def _drift_dict(c: GnssConfig | Station) -> dict[str, Any]:
+    """A sensor's clock drift keys, only when a drift is set (rigs without one are written as before)."""
+    if c.time_drift_ppm == 0.0 and c.time_drift_epoch_s is None:
+        return {}
+    out: dict[str, Any] = {"time_drift_ppm": float(c.time_drift_ppm)}
+    if c.time_drift_epoch_s is not None:
+        out["time_drift_epoch_s"] = float(c.time_drift_epoch_s)
+    return out
 
 
 def rig_to_dict(rig: Rig) -> dict[str, Any]:
@@ -70,6 +80,7 @@ def rig_to_dict(rig: Rig) -> dict[str, Any]:
         "correlation_time_s": g.correlation_time_s,
         "use_velocity": g.use_velocity,
         "time_offset_s": float(g.time_offset_s),
+        **_drift_dict(g),
         "robust": {"loss": g.robust.kind.value, "threshold": float(g.robust.threshold)},
     }
     stations = []
@@ -87,6 +98,7 @@ def rig_to_dict(rig: Rig) -> dict[str, Any]:
                 "enu_R_station": [[float(x) for x in r] for r in s.enu_R_station],
                 "target_lever_arm_m": _l(s.body_p_target),
                 "time_offset_s": float(s.time_offset_s),
+                **_drift_dict(s),
                 "range": _channel_dict(s.range, "bias_m", "sigma_m", 1.0),
                 "azimuth": _channel_dict(s.azimuth, "bias_deg", "sigma_deg", DEG),
                 "elevation": _channel_dict(s.elevation, "bias_deg", "sigma_deg", DEG),

@@ -38,7 +38,7 @@ from fgnav.ppk.problem.keyframes import assign_nodes, check_overlap, nearest_nod
 from fgnav.ppk.problem.noise import apply_noise_scale
 from fgnav.ppk.problem.options import ProblemOptions
 from fgnav.ppk.problem.robust import RobustState, update
-from fgnav.ppk.problem.rows import AidingRows, build_rows
+from fgnav.ppk.problem.rows import AidingRows, build_rows, time_reference
 from fgnav.ppk.validate import check_inputs
 from fgnav.rig import Rig
 
@@ -375,7 +375,7 @@ def build_problem(
         time_drift=opts.time_drift,
         nonholonomic=rig.uses_nonholonomic if opts.nonholonomic is None else opts.nonholonomic,
     )
-    extra = extra_states(meas, opts)
+    extra = extra_states(meas, opts, time_reference_s=time_reference(t), time_half_span_s=0.5 * float(t[-1] - t[0]))
     k0 = len(t) - 1 if backward else 0
     sig_rot = np.maximum(np.asarray(al.sigma_rpy, float), 1e-3)
     if how.moving_level_sigma is not None and moving_at(meas, at_end=backward):

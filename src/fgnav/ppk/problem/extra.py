@@ -55,6 +55,7 @@ class ExtraState:
         active: (dim,) components the data can move (others are held by a unit prior and not reported).
         max_sigma: (dim,) largest posterior sigma reported as determined (SI; inf: only the prior ratio).
         normalized: the variable holds ``value / prior_sigma`` (prior N(0, I); better conditioned).
+        reference_t_s: ``time`` states: the solver time the offset holds at (the drift's epoch) [s].
     """
 
     key: int
@@ -67,6 +68,7 @@ class ExtraState:
     active: np.ndarray
     max_sigma: FloatArray | None = None
     normalized: bool = False
+    reference_t_s: float = 0.0
 
     @property
     def dim(self) -> int:
@@ -91,8 +93,18 @@ class ExtraState:
         return gtsam.PriorFactorVector(self.key, np.zeros(self.dim), noise_model(self.variable_prior_sigma))
 
 
-def extra_states(meas: Measurements, opts: ProblemOptions) -> list[ExtraState]:
-    """The flight-wide variables the options ask for and the flight has data for."""
+def extra_states(
+    meas: Measurements, opts: ProblemOptions, *, time_reference_s: float = 0.0, time_half_span_s: float = 1.0
+) -> list[ExtraState]:
+    """The flight-wide variables the options ask for and the flight has data for.
+
+    Args:
+        meas: the measurements.
+        opts: the options.
+        time_reference_s: the drift's epoch of the time-offset states (the rows' ``time_reference``).
+        time_half_span_s: half the flight [s]: a drift counts as determined when its sigma moves the
+            offset at the flight's ends by at most ``TIME_OFFSET_MAX_SIGMA_S``.
+    """
     out: list[ExtraState] = []
     if opts.calibration_states:
         for i, tr in enumerate(meas.tracks):
@@ -134,7 +146,10 @@ def extra_states(meas: Measurements, opts: ProblemOptions) -> list[ExtraState]:
                     display=(1.0,) * len(labels),
                     prior_sigma=np.array(sig_t),
                     active=np.ones(len(labels), bool),
-                    max_sigma=np.array([TIME_OFFSET_MAX_SIGMA_S, np.inf][: len(labels)]),
+                    max_sigma=np.array(
+                        [TIME_OFFSET_MAX_SIGMA_S, TIME_OFFSET_MAX_SIGMA_S / max(time_half_span_s, 1.0)][: len(labels)]
+                    ),
+                    reference_t_s=time_reference_s,
                 )
             )
     return out

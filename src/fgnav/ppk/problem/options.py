@@ -46,7 +46,8 @@ class ProblemOptions:
             the IMU-propagated state.
         time_offset_prior_sigma: prior 1-sigma of each offset around the rig's value [s].
         time_drift: also estimate a linear drift of each offset (``tau = T0 + T1 (t - t_mid)``).
-        time_drift_prior_sigma: its prior 1-sigma [s/s].
+        time_drift_prior_sigma: its prior 1-sigma [s/s] (1000 ppm: wide, so that the flight decides and
+            the iterations of :func:`fgnav.ppk.refine.estimate_time_offsets` do not stack the prior).
         auto_time_offset: after the solve (:func:`fgnav.ppk.solve`), test each aiding sensor's
             post-fit residuals for a clock offset; where one is significant, estimate the time
             offsets and solve again with them (:mod:`fgnav.ppk.clock`). A flight without one
@@ -79,7 +80,7 @@ class ProblemOptions:
     time_offsets: bool = False
     time_offset_prior_sigma: float = 0.5
     time_drift: bool = False
-    time_drift_prior_sigma: float = 1e-4
+    time_drift_prior_sigma: float = 1e-3
     auto_time_offset: bool = True
     initial_position_sigma: float = 50.0
     initial_velocity_sigma: float = 2.0

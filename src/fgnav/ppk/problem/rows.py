@@ -116,6 +116,11 @@ class AidingRows:
         return [b for b in (self.gnss_pos, self.gnss_vel, self.stations) if b is not None]
 
 
+def time_reference(t_nodes: FloatArray) -> float:
+    """The epoch of the time-offset states' drift: mid-flight, where offset and drift are uncorrelated [s]."""
+    return 0.5 * float(t_nodes[0] + t_nodes[-1])
+
+
 def build_rows(
     meas: Measurements,
     rig: Rig,
@@ -149,7 +154,7 @@ def build_rows(
         time_drift: the time-offset states hold a drift too (rate from the mid-flight epoch).
         nonholonomic: add the rig's non-holonomic rows (a wheeled vehicle), one per node.
     """
-    t_mid = 0.5 * float(t_nodes[0] + t_nodes[-1])
+    t_mid = time_reference(t_nodes)
     t_dim = 2 if time_drift else 1
 
     def timing(j: int, t_rows: FloatArray) -> TimeOffsetColumns | None:
