@@ -13,6 +13,11 @@ axis, mean velocity error, fraction of position axis-epochs inside 2 sigma over 
 over the outages, wall time), then per outage forward / backward / combined (default
 two-filter and the paper's outage rule) / batch mean and max with the ratios the targets of
 issue 10 are read from. ``--quick``: one short scenario (smoke test).
+
+As the default method (:func:`fgnav.ppk.solve`), the passes use the noise scale factors
+estimated from the flight, and so does the batch (its own estimate); ``--no-noise-estimation``
+runs both with the rig's noise as given. Until 2026-12-23 the passes always ran with the rig's
+noise while the batch estimated its own: the comparison was not the default method's.
 """
 
 from __future__ import annotations
@@ -27,8 +32,9 @@ from collections.abc import Callable
 import numpy as np
 
 from fgnav.io.trajectory import Trajectory
-from fgnav.ppk.batch import solve_batch
+from fgnav.ppk.batch import BatchOptions, solve_batch
 from fgnav.ppk.fusion import Weighting, fuse_passes, pass_trajectory, separation_statistics
+from fgnav.ppk.problem.noise import resolve_noise_scale
 from fgnav.ppk.window import WindowOptions, run_both
 from fgnav.sim.paper import PaperScenario, SimulatedFlight, mems_gnss_scenario, simulate_paper_flight
 
@@ -118,7 +124,9 @@ def filtered(traj: Trajectory) -> Trajectory:
     return dataclasses.replace(traj, enu_p=p, enu_v=v, sigma_p=None, sigma_v=None)
 
 
-def run(name: str, sc: PaperScenario, gaps: tuple[Window, ...], opts: WindowOptions, ekf: bool = True) -> list[dict]:
+def run(
+    name: str, sc: PaperScenario, gaps: tuple[Window, ...], opts: WindowOptions, ekf: bool = True, noise: bool = True
+) -> list[dict]:
     t0 = time.perf_counter()
     sim = simulate_paper_flight(sc)
     logging.info("%s: simulated in %.1f s", name, time.perf_counter() - t0)
@@ -129,8 +137,12 @@ def run(name: str, sc: PaperScenario, gaps: tuple[Window, ...], opts: WindowOpti
         t = time.perf_counter()
         res = solve_ekf(sim.flight, sim.rig, None)
         rows.append(row("ekf", res.trajectory, sim, gaps, time.perf_counter() - t))
-    # the default path: both passes in parallel without the fixed-lag marginals, then the fusion
+    # the default path (fgnav.ppk.solve): the noise scale factors estimated, both passes in
+    # parallel without the fixed-lag marginals, then the fusion
     t = time.perf_counter()
+    if noise:
+        prob, _ = resolve_noise_scale(sim.flight, sim.rig, opts.problem)
+        opts = dataclasses.replace(opts, problem=prob)
     fw, bw = run_both(sim.flight, sim.rig, opts, lagged_covariance=False)
     comb = fuse_passes(fw, bw, opts.fusion)
     t_comb = time.perf_counter() - t
@@ -145,7 +157,7 @@ def run(name: str, sc: PaperScenario, gaps: tuple[Window, ...], opts: WindowOpti
     out = fuse_passes(fwc, bwc, dataclasses.replace(opts.fusion, weighting=Weighting.OUTAGE))
     rows.append(row("combined-outage", out, sim, gaps, t_cov))
     t = time.perf_counter()
-    batch = solve_batch(sim.flight, sim.rig)
+    batch = solve_batch(sim.flight, sim.rig, BatchOptions(noise_estimation=noise))
     rows.append(row("batch", batch.trajectory, sim, gaps, time.perf_counter() - t))
     print_table(name, rows)
     sep = separation_statistics(comb)
@@ -174,7 +186,9 @@ def print_table(name: str, rows: list[dict]) -> None:
         )
     by = {r["method"]: r for r in rows}
     print("\nper outage, 3-D position error mean / max [m]:\n")
-    names = [n for n in ("forward", "backward", "combined", "combined-outage", "batch") if n in by]
+    names = [
+        n for n in ("forward", "backward", "combined", "combined-no-resolve", "combined-outage", "batch") if n in by
+    ]
     print("| outage | " + " | ".join(names) + " | combined/batch | combined/best pass |")
     print("|---|" + "---|" * (len(names) + 2))
     for k in range(len(by["batch"]["per_mean"])):
@@ -205,6 +219,11 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=PaperScenario().seed)
     ap.add_argument("--quick", action="store_true", help="one short MEMS scenario (smoke test)")
     ap.add_argument("--no-ekf", action="store_true", help="skip the EKF rows")
+    ap.add_argument(
+        "--no-noise-estimation",
+        action="store_true",
+        help="the rig's noise as given for the passes and the batch (before 2026-12-23 the passes always ran so)",
+    )
     ap.add_argument("--window-nodes", type=int, default=WindowOptions().window_nodes)
     ap.add_argument("--step-nodes", type=int, default=WindowOptions().step_nodes)
     ap.add_argument(
@@ -226,12 +245,12 @@ def main() -> None:
     logging.getLogger("fgnav").setLevel(logging.WARNING)
     if args.quick:
         sc, gaps = quick_scenario(args.seed)
-        run("quick", sc, gaps, opts, ekf=not args.no_ekf)
+        run("quick", sc, gaps, opts, ekf=not args.no_ekf, noise=not args.no_noise_estimation)
         return
     for name, (sc, gaps) in scenarios(args.seed).items():
         if args.only and name not in args.only:
             continue
-        run(name, sc, gaps, opts, ekf=not args.no_ekf)
+        run(name, sc, gaps, opts, ekf=not args.no_ekf, noise=not args.no_noise_estimation)
 
 
 if __name__ == "__main__":
