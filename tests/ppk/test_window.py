@@ -258,3 +258,22 @@ def test_combined_is_the_smoother_through_an_outage(gnss_only: SimulatedFlight) 
     assert 0.85 < inside <= 1.0
     # the causal estimates differ from each other in the gap (each extrapolates) but within their sigmas
     assert comb.trajectory.extra["sep_flag"].mean() < 0.05
+
+
+def test_combined_sigma_is_the_smoothers_with_correlated_gnss_errors(gnss_only: SimulatedFlight) -> None:
+    # the paper flight's GNSS error is half Gauss-Markov (30 s): the forward and backward causal
+    # estimates share it, so they are independent only given the G state of the keyframe's epoch;
+    # fused without it the combined sigma was 0.88 of the smoother's here (mems1800 seed 1: 0.82, 92 % inside 2 sigma
+    # against 96 %)
+    assert gnss_only.rig.gnss.correlation_time_s > 0 and max(gnss_only.rig.gnss.sigma_pos_correlated) > 0
+    comb = solve_window(gnss_only.flight, gnss_only.rig, "combined", WindowOptions(window_nodes=20, step_nodes=10))
+    batch = solve_batch(gnss_only.flight, gnss_only.rig, BatchOptions(noise_estimation=False)).trajectory
+    assert np.allclose(comb.trajectory.t_s, batch.t_s)
+    s_c, s_b = comb.trajectory.sigma_p, batch.sigma_p
+    assert s_c is not None and s_b is not None
+    inner = (batch.t_s > batch.t_s[0] + 10.0) & (batch.t_s < batch.t_s[-1] - 10.0)
+    ratio = np.median(s_c[inner] / s_b[inner], axis=0)
+    assert np.all(np.abs(ratio - 1.0) < 0.03), ratio
+    # and the estimates are the smoother's to a fraction of their sigma
+    d = np.abs(comb.trajectory.enu_p - batch.enu_p)[inner] / s_b[inner]
+    assert np.median(d) < 0.1, np.median(d, axis=0)

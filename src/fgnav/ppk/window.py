@@ -224,7 +224,9 @@ def run_pass(
     chain = _Chain(pb, pos, backward)
     aided = _aided_nodes(pb)
     W, S = opts.window_nodes, opts.step_nodes
-    rec = _Recorder(K, lagged_covariance, pb.extra, backward=backward)
+    rec = _Recorder(
+        K, lagged_covariance, pb.extra, backward=backward, gm_sigma=None if chain.gm is None else chain.gm.sigma
+    )
     values = gtsam.Values()
     priors: list[gtsam.NonlinearFactor] = []
     a = b = 0  # window = order[a:b]
@@ -565,16 +567,21 @@ def _sweep(
             steps[_node_of_factor(jf)].append(jf)
     p_lo, p_hi = int(pos[leaving[0]]), int(pos[leaving[-1]])
     gm = chain.block(p_lo, p_hi)
+    gm_steps: dict[int, list[gtsam.GaussianFactor]] = {}
     if gm is not None:
         for jf in gm.linearize(values):
             p = max(chain.pos_of_key[int(k)] for k in jf.keys())
-            steps[chain.node_at(p)].append(jf)
+            n = chain.node_at(p)
+            steps[n].append(jf)
+            gm_steps.setdefault(n, []).append(jf)
     order_after = list(int(x) for x in leaving[1:]) + ([nxt] if nxt is not None else [None])
     for j, after in zip((int(x) for x in leaving), order_after, strict=True):
-        rec.record_causal(values, D, j, predicted=True)
+        g_at = chain.keys_at(j)
+        g_key = g_at[0] if len(g_at) == 1 else None
+        rec.record_causal(values, D, j, predicted=True, g_key=g_key, g_steps=gm_steps.get(j, ()) if backward else ())
         for gf in steps[j]:
             D.push_back(gf)
-        rec.record_causal(values, D, j, predicted=False)
+        rec.record_causal(values, D, j, predicted=False, g_key=g_key)
         if after is not None:
             D.push_back(pb.imu_factors[after if backward else j].linearize(values))
         drop = [X(j), V(j), B(j)] + [k for k in chain.released_at(int(pos[j])) if D.keys().count(k)]
@@ -595,22 +602,49 @@ _Pending = tuple[str, int, FloatArray, FloatArray, gtsam.Pose3, FloatArray, Floa
 (pose, velocity, bias, the shared states or None when they are not recorded with it)."""
 
 
+def _dims(keys: Sequence[int], values: gtsam.Values) -> int:
+    """Total tangent dimension of ``keys`` (X: 6, V: 3, B: 6, vectors their length)."""
+    zero = values.zeroVectors()
+    return int(sum(zero.at(k).shape[0] for k in keys))
+
+
+def _insert_prior(H: FloatArray, eta: FloatArray, at: int, info_diag: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """The system with new independent variables of information ``diag(info_diag)`` inserted at index ``at``."""
+    n, k = H.shape[0], len(info_diag)
+    idx = np.r_[0:at, at + k : n + k]
+    H2 = np.zeros((n + k, n + k))
+    H2[np.ix_(idx, idx)] = H
+    H2[at : at + k, at : at + k] = np.diag(info_diag)
+    e2 = np.zeros(n + k)
+    e2[idx] = eta
+    return H2, e2
+
+
 class _Recorder:
     """Per-keyframe estimates as the window produces them."""
 
     def __init__(
-        self, K: int, lagged_covariance: bool = True, extra: Sequence[ExtraState] = (), *, backward: bool = False
+        self,
+        K: int,
+        lagged_covariance: bool = True,
+        extra: Sequence[ExtraState] = (),
+        *,
+        backward: bool = False,
+        gm_sigma: FloatArray | None = None,
     ) -> None:
         self.K = K
         shape = (K, STATE_DIM, STATE_DIM)
         # the flight-wide states, recorded jointly with the causal estimate the fusion uses
-        # (fusion.SharedStates: forward filtered, backward predicted)
+        # (fusion.SharedStates: forward filtered, backward predicted), and after them the GNSS
+        # Gauss-Markov error state of the keyframe's own GNSS epoch: the past's and the future's
+        # fixes share that error, so their estimates are independent only given it
         self.extra_keys = [e.key for e in extra]
-        m = sum(e.dim for e in extra)
+        self.g_sigma = None if gm_sigma is None else np.asarray(gm_sigma, float)
+        g_dim = 0 if self.g_sigma is None else 3
+        m = sum(e.dim for e in extra) + g_dim
         self.m = m
-        self.extra_prior = (
-            np.diag(np.concatenate([e.variable_prior_sigma**-2 for e in extra])) if m else np.zeros((0, 0))
-        )
+        prior = [e.variable_prior_sigma**-2 for e in extra] + ([self.g_sigma**-2] if self.g_sigma is not None else [])
+        self.extra_prior = np.diag(np.concatenate(prior)) if m else np.zeros((0, 0))
         self.shared = {
             kind: {
                 "value": np.full((K, m), np.nan),
@@ -686,9 +720,31 @@ class _Recorder:
             L["cov"][i] = _to_nav(C_all[sl, sl], values.atPose3(X(i)).rotation().matrix())
         return 1
 
-    def record_causal(self, values: gtsam.Values, D: gtsam.GaussianFactorGraph, j: int, *, predicted: bool) -> None:
-        """Take the causal estimate of keyframe ``j`` from the density ``D`` (completed by :meth:`flush`)."""
+    def record_causal(
+        self,
+        values: gtsam.Values,
+        D: gtsam.GaussianFactorGraph,
+        j: int,
+        *,
+        predicted: bool,
+        g_key: int | None = None,
+        g_steps: Sequence[gtsam.GaussianFactor] = (),
+    ) -> None:
+        """Take the causal estimate of keyframe ``j`` from the density ``D`` (completed by :meth:`flush`).
+
+        ``g_key``: the G state of the keyframe's GNSS epoch, recorded with the shared states where
+        the density holds it (else its stationary prior stands in: independent, no information).
+        ``g_steps``: the chain's steps into it, added for this estimate only (the backward
+        prediction: the step from the later epoch is process knowledge, not the keyframe's data).
+        """
         kind = "predicted" if predicted else "filtered"
+        if g_steps and kind in self.shared:
+            D2 = gtsam.GaussianFactorGraph()
+            for i in range(D.size()):
+                D2.push_back(D.at(i))
+            for gf in g_steps:
+                D2.push_back(gf)
+            D = D2
         keys = D.keys()
         pose = values.atPose3(X(j))
         v, bias = values.atVector(V(j)), values.atConstantBias(B(j)).vector()
@@ -701,8 +757,21 @@ class _Recorder:
             return
         joint = kind in self.shared and bool(self.m) and all(keys.count(k) for k in self.extra_keys)
         ks = [X(j), V(j), B(j)] + (self.extra_keys if joint else [])
+        has_g = joint and g_key is not None and bool(keys.count(g_key))
+        if has_g:
+            assert g_key is not None
+            ks.append(g_key)
         H, eta = dense_hessian(D, ks)
-        c = np.concatenate([values.atVector(k) for k in self.extra_keys]) if joint else None
+        c = None
+        if joint:
+            c = np.concatenate([values.atVector(k) for k in self.extra_keys] + [np.zeros(0)])
+            if self.g_sigma is not None:
+                if has_g:
+                    assert g_key is not None
+                    c = np.concatenate([c, values.atVector(g_key)])
+                else:  # the stationary prior of the error state, independent of everything else
+                    H, eta = _insert_prior(H, eta, _dims(ks, values), self.g_sigma**-2)
+                    c = np.concatenate([c, np.zeros(3)])
         self.pending.append((kind, j, H, eta, pose, v, bias, c))
 
     def flush(self) -> None:
