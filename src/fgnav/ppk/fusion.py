@@ -17,8 +17,10 @@ Two rules (:class:`Weighting`):
 
   is the full smoother's estimate in the linear case, with an honest covariance. Flight-wide
   states (station calibration leftovers, time offsets) are in both passes' models with the same
-  prior: there each causal estimate is recorded jointly with them (:class:`SharedStates`) and the
-  combination is over that augmented state, their prior counted once. Only two shared pieces of
+  prior, and the fixes before and after a keyframe share the GNSS Gauss-Markov error of its
+  epoch: each causal estimate is recorded jointly with those states and that keyframe's ``G``
+  state (:class:`SharedStates`; :class:`fgnav.ppk.window` records them) and the combination is
+  over that augmented state, their prior counted once. Only two shared pieces of
   prior knowledge are counted twice: the bias prior at each pass's first end and the
   alignment's roll/pitch levelling there (both weak next to the data of a flight).
 - ``outage`` (the paper's section 3.1 rule): the fixed-lag estimates, weighted by how long each
@@ -104,7 +106,7 @@ class FusionOptions:
 
 @dataclass(frozen=True)
 class SharedStates:
-    """A pass's causal estimate of the flight-wide states jointly with the navigation state.
+    """A pass's causal estimate of the shared states jointly with the navigation state.
 
     The flight-wide states (station calibration leftovers, time offsets:
     :mod:`fgnav.ppk.problem.extra`) are in every keyframe's model, and both passes start from the
@@ -112,7 +114,9 @@ class SharedStates:
     passes' navigation errors carry the same leftover: fused as navigation marginals they look
     independent and the fused covariance is too small; fused jointly (the two-filter smoother on
     the state augmented with the flight-wide states, their prior counted once) they are the full
-    smoother's estimate in the linear case.
+    smoother's estimate in the linear case. With a Gauss-Markov GNSS error process the last three
+    shared components are the ``G`` state of the keyframe's GNSS epoch (a different variable per
+    keyframe, the same stationary prior; the prior itself where the keyframe has no GNSS epoch).
 
     Attributes:
         value: (K, m) estimates, in the variables' units.
