@@ -312,3 +312,21 @@ def test_choosing_a_pass_without_gnss_near_the_span_takes_the_smaller_covariance
         warnings.simplefilter("error")
         assert _choose(fw, bw, 5, 9, t) == (-1, "smaller covariance")
         assert _choose(bw, fw, 5, 9, t) == (1, "smaller covariance")
+
+
+def test_a_gnss_fit_that_does_not_decide_leaves_the_choice_to_the_covariance() -> None:
+    """The passes disagree at the flight's end, where the backward pass starts (its causal
+    covariance is large), and the fixes near the span fit both (mean NIS 0.85 and 0.86): the
+    better-informed forward pass is taken. Choosing on the 1 % NIS difference took the backward
+    pass there, 4.5 m off (clock-offset scenario, seed 2044). A clear misfit still decides."""
+    from fgnav.ppk.fusion import NIS_DECISIVE, _choose
+
+    t = np.arange(0.0, 20.0)
+    R = np.tile(np.eye(3), (len(t), 1, 1))
+    p = np.zeros((len(t), 3))
+    fw = dataclasses.replace(_pass(t, R, p, 0.1, backward=False), gnss_nis=np.full(len(t), 0.86))
+    bw = dataclasses.replace(_pass(t, R, p, 2.0, backward=True), gnss_nis=np.full(len(t), 0.85))
+    side, why = _choose(fw, bw, 15, 19, t)
+    assert side == 1 and why.startswith("smaller covariance") and "not decisive" in why
+    misfit = dataclasses.replace(fw, gnss_nis=np.full(len(t), 0.85 * NIS_DECISIVE * 1.01))
+    assert _choose(misfit, bw, 15, 19, t) == (-1, f"GNSS NIS 0.85 vs {0.85 * NIS_DECISIVE * 1.01:.2f}")

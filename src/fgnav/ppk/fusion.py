@@ -40,7 +40,8 @@ chi-square quantile of that many sigmas, 3 or 15 dof) is inconsistent. At least
 warning and listed in the diagnostics; there the fused output takes the pass that agrees
 better with the GNSS around the span (normalized residuals of its fixed-lag estimate; without
 GNSS, the one with the smaller position covariance; never a pass whose window failed its own
-consistency check) with that pass's own covariance, and the QC columns ``sep_flag`` and
+consistency check; the GNSS decides only when one pass's fit is clearly worse, by
+``NIS_DECISIVE``) with that pass's own covariance, and the QC columns ``sep_flag`` and
 ``fused_from`` mark those epochs.
 """
 
@@ -558,6 +559,14 @@ def _finite_mean(x: FloatArray) -> float:
     return float(v.mean()) if v.size else math.nan
 
 
+NIS_DECISIVE = 1.25
+"""The GNSS fit decides between the passes only when one's mean NIS near a span exceeds the
+other's by this factor; closer, the fixes near the span fit both and the better-informed pass
+(smaller causal position covariance) is taken: choosing on 0.85 against 0.85 took the backward
+pass at its own first keyframes, the flight's end, 4.5 m off (clock-offset scenario of
+``benchmarks/robustness.py``, seed 2044)."""
+
+
 def _choose(fw: PassResult, bw: PassResult, lo: int, hi: int, t: FloatArray, pad_s: float = 10.0) -> tuple[int, str]:
     """Which pass to trust on keyframes ``lo..hi``: +1 forward, -1 backward, with the reason."""
     ok_f, ok_b = bool(fw.consistent[lo : hi + 1].all()), bool(bw.consistent[lo : hi + 1].all())
@@ -569,11 +578,12 @@ def _choose(fw: PassResult, bw: PassResult, lo: int, hi: int, t: FloatArray, pad
         )
     near = (t >= t[lo] - pad_s) & (t <= t[hi] + pad_s)
     s_f, s_b = _finite_mean(fw.gnss_nis[near]), _finite_mean(bw.gnss_nis[near])
-    if np.isfinite(s_f) and np.isfinite(s_b) and s_f != s_b:
+    if np.isfinite(s_f) and np.isfinite(s_b) and max(s_f, s_b) > NIS_DECISIVE * min(s_f, s_b):
         return (1, f"GNSS NIS {s_f:.2f} vs {s_b:.2f}") if s_f < s_b else (-1, f"GNSS NIS {s_b:.2f} vs {s_f:.2f}")
     tr_f = _finite_mean(np.einsum("nii->n", fw.causal.cov[lo : hi + 1, 3:6, 3:6]))
     tr_b = _finite_mean(np.einsum("nii->n", bw.causal.cov[lo : hi + 1, 3:6, 3:6]))
-    return (1, "smaller covariance") if not tr_b < tr_f else (-1, "smaller covariance")
+    why = "smaller covariance" + (f"; GNSS NIS {s_f:.2f} vs {s_b:.2f} not decisive" if np.isfinite(s_f + s_b) else "")
+    return (1, why) if not tr_b < tr_f else (-1, why)
 
 
 @dataclass(frozen=True)
