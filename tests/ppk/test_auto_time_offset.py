@@ -83,3 +83,23 @@ def test_the_options_switch_the_check() -> None:
     assert not enabled(BatchOptions(time_offsets=True)) and not enabled(BatchOptions(auto_time_offset=False))
     w = WindowOptions()
     assert not enabled(dataclasses.replace(w, problem=dataclasses.replace(w.problem, auto_time_offset=False)))
+
+
+@pytest.mark.slow
+def test_residuals_the_offsets_do_not_explain_keep_the_first_solution() -> None:
+    # the paper flight with a rig carrying calibration leftovers (seed 3): the radar's post-fit
+    # residuals fit stamps shifted by -12 +- 2 ms, and still do after the re-solve with the time
+    # offsets estimated; that re-solve lost accuracy (0.086/0.093 -> 0.091/0.100 m E/N), so the
+    # first solution is kept, with the warning
+    from fgnav.ppk.evaluate import error_statistics
+
+    sim = simulate_paper_flight(PaperScenario(seed=3))
+    sol = ppk.solve(sim.flight, sim.leftover_rig(3), method="batch")
+    assert sol.diagnostics.get("time_offsets_rejected") is True
+    assert "time_offsets" not in sol.diagnostics
+    assert any(t["sensor"] == "radar1" and t["significant"] for t in sol.diagnostics["time_offset_tests_after"])
+    assert "not a clock offset the flight shows" in sol.trajectory.meta["notes"]
+    off = ppk.solve(sim.flight, sim.leftover_rig(3), method="batch", options=BatchOptions(auto_time_offset=False))
+    np.testing.assert_array_equal(sol.trajectory.enu_p, off.trajectory.enu_p)
+    e = error_statistics(sol.trajectory, sim.truth).loc["mean", ["E", "N"]].to_numpy()
+    assert (e < 0.095).all() and (e > 0.06).all(), e  # the re-solve: 0.091/0.100

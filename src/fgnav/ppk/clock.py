@@ -23,7 +23,10 @@ every default solve (:func:`fgnav.ppk.solve`):
    rig's wide prior, fused jointly), the EKF with the corrected stamps. An offset the flight does
    not determine (the state's sigma not well below its prior, or above 20 ms) is not applied: that
    sensor's sigmas are inflated by its rate times the test's offset instead and a warning names it
-   and ``fgnav calib time``.
+   and ``fgnav calib time``;
+4. if every sensor that fired still fires on the re-solved solution, with at least ``UNEXPLAINED``
+   of its first offset, the offsets did not explain the residuals: the first solution is returned
+   with a warning (``diagnostics["time_offsets_rejected"]``).
 
 The result names what was found and done in ``diagnostics["time_offsets"]``, a warning, the
 trajectory header (``clock_offsets`` and the notes) and the CLI output. Switch it off with
@@ -60,6 +63,11 @@ DETECT_SIGMAS = 5.0
 """A post-fit offset beyond this many of its sigmas fires (the report's ``time_offset_sigmas``)."""
 DETECT_MIN_S = 0.01
 """... and at least this large [s] (the report's ``time_offset_min_s``)."""
+UNEXPLAINED = 0.5
+"""When every sensor that fired still fires after the re-solve with at least this share of its
+first test offset, the time-offset states did not explain it: the first solution is kept. The
+paper flight with calibration leftovers (seed 3, radar -12 +- 2 ms before and after) lost 6-8 %
+of its accuracy to the re-solve (batch 0.086/0.093 -> 0.091/0.100 m E/N)."""
 
 
 def enabled(options: BatchOptions | EkfOptions | WindowOptions | None) -> bool:
@@ -278,6 +286,12 @@ def check_time_offsets(
     rows, final = _report(final, m, by, ok, current, applied, fired, tests)
     after = detect(final, streams, rig1, options)
     still = _fired([x for x in after if x.sensor not in unobserved])
+    first = {x.sensor: x for x in fired}
+    kept = {
+        x.sensor for x in still if x.sensor in first and abs(x.offset_s) >= UNEXPLAINED * abs(first[x.sensor].offset_s)
+    }
+    if not unobserved and kept == set(first):
+        return _rejected(sol, m, names, tests, after, t0, c0, est_sol)
     for x in still:
         warns.append(
             f"{x.sensor}: after the time-offset estimate its post-fit residuals still fit its stamps shifted by "
@@ -311,6 +325,45 @@ def check_time_offsets(
     tm["time_offset_check_cpu"] = time.process_time() - c0
     tm["total"] = float(sol.timings_s.get("total", 0.0)) + time.perf_counter() - t0
     return Solution(trajectory=traj, method=final.method, timings_s=tm, diagnostics=diag)
+
+
+def _rejected(
+    sol: Solution,
+    m: Method,
+    names: str,
+    tests: list[TimeOffsetTest],
+    after: list[TimeOffsetTest],
+    t0: float,
+    c0: float,
+    est_sol: Solution,
+) -> Solution:
+    """The first solution, kept: the time-offset states did not explain what the test saw."""
+    left = ", ".join(f"{x.sensor} {x.offset_s * 1e3:+.0f} +- {x.sigma_s * 1e3:.0f} ms" for x in _fired(after))
+    msg = (
+        f"the post-fit residuals fit shifted stamps ({names}), but with the time offsets estimated they still "
+        f"do ({left}): not a clock offset the flight shows (a calibration leftover or another model error "
+        f"correlated with the motion); the solution with the rig's clocks is kept (fgnav calib time to check)"
+    )
+    logger.warning("%s: %s", m.value, msg)
+    tr = sol.trajectory
+    notes = "; ".join(x for x in (str(tr.meta.get("notes", "")), f"clock offsets: {msg}") if x)
+    diag = {
+        **sol.diagnostics,
+        "time_offset_tests": [_test_row(x) for x in tests],
+        "time_offset_tests_after": [_test_row(x) for x in after],
+        "time_offset_warnings": [msg],
+        "time_offsets_rejected": True,
+    }
+    tm = dict(sol.timings_s)
+    tm["time_offset_estimate"] = float(est_sol.timings_s.get("total", 0.0))
+    tm["time_offset_check_cpu"] = time.process_time() - c0
+    tm["total"] = float(sol.timings_s.get("total", 0.0)) + time.perf_counter() - t0
+    return Solution(
+        trajectory=dataclasses.replace(tr, meta={**tr.meta, "notes": notes}),
+        method=sol.method,
+        timings_s=tm,
+        diagnostics=diag,
+    )
 
 
 def _test_row(x: TimeOffsetTest) -> dict[str, Any]:
