@@ -79,7 +79,8 @@ def test_combined_fuses_the_passes_jointly_with_the_leftovers(sim, leftover_solv
     fw, bw = run_both(sim.flight, _shifted(sim.rig), WindowOptions())
     for p in (fw, bw):
         sh = p.causal.shared
-        assert sh is not None and sh.value.shape[1] == 12  # two stations, six components each
+        # two stations, six components each, then the GNSS Gauss-Markov error state of the keyframe's epoch
+        assert sh is not None and sh.value.shape[1] == 12 + 3
         assert sh.recorded.mean() > 0.99
     # the passes' own estimates of the leftovers at their far ends agree with the batch graph's
     rows = leftover_solves[True].diagnostics["calibration"]
