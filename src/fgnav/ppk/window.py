@@ -567,21 +567,23 @@ def _sweep(
             steps[_node_of_factor(jf)].append(jf)
     p_lo, p_hi = int(pos[leaving[0]]), int(pos[leaving[-1]])
     gm = chain.block(p_lo, p_hi)
+    # the chain's steps into a keyframe's G states are process knowledge, not its data: they go
+    # in before its predicted estimate (the backward prediction then holds the keyframe's own G;
+    # the navigation marginal is unchanged, the new G being free)
     gm_steps: dict[int, list[gtsam.GaussianFactor]] = {}
     if gm is not None:
         for jf in gm.linearize(values):
             p = max(chain.pos_of_key[int(k)] for k in jf.keys())
-            n = chain.node_at(p)
-            steps[n].append(jf)
-            gm_steps.setdefault(n, []).append(jf)
+            gm_steps.setdefault(chain.node_at(p), []).append(jf)
     order_after = list(int(x) for x in leaving[1:]) + ([nxt] if nxt is not None else [None])
     for j, after in zip((int(x) for x in leaving), order_after, strict=True):
         g_at = chain.keys_at(j)
-        g_key = g_at[0] if len(g_at) == 1 else None
-        rec.record_causal(values, D, j, predicted=True, g_key=g_key, g_steps=gm_steps.get(j, ()) if backward else ())
+        for gf in gm_steps.get(j, ()):
+            D.push_back(gf)
+        rec.record_causal(values, D, j, predicted=True, g_key=g_at[0] if len(g_at) == 1 else None)
         for gf in steps[j]:
             D.push_back(gf)
-        rec.record_causal(values, D, j, predicted=False, g_key=g_key)
+        rec.record_causal(values, D, j, predicted=False, g_key=g_at[0] if len(g_at) == 1 else None)
         if after is not None:
             D.push_back(pb.imu_factors[after if backward else j].linearize(values))
         drop = [X(j), V(j), B(j)] + [k for k in chain.released_at(int(pos[j])) if D.keys().count(k)]
@@ -600,12 +602,6 @@ def _sweep(
 _Pending = tuple[str, int, FloatArray, FloatArray, gtsam.Pose3, FloatArray, FloatArray, FloatArray | None]
 """A causal estimate to solve: kind, keyframe, information matrix and vector, linearization point
 (pose, velocity, bias, the shared states or None when they are not recorded with it)."""
-
-
-def _dims(keys: Sequence[int], values: gtsam.Values) -> int:
-    """Total tangent dimension of ``keys`` (X: 6, V: 3, B: 6, vectors their length)."""
-    zero = values.zeroVectors()
-    return int(sum(zero.at(k).shape[0] for k in keys))
 
 
 def _insert_prior(H: FloatArray, eta: FloatArray, at: int, info_diag: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -640,8 +636,8 @@ class _Recorder:
         # fixes share that error, so their estimates are independent only given it
         self.extra_keys = [e.key for e in extra]
         self.g_sigma = None if gm_sigma is None else np.asarray(gm_sigma, float)
-        g_dim = 0 if self.g_sigma is None else 3
-        m = sum(e.dim for e in extra) + g_dim
+        self.g_at = STATE_DIM + sum(e.dim for e in extra)  # where the G components start
+        m = self.g_at - STATE_DIM + (0 if self.g_sigma is None else 3)
         self.m = m
         prior = [e.variable_prior_sigma**-2 for e in extra] + ([self.g_sigma**-2] if self.g_sigma is not None else [])
         self.extra_prior = np.diag(np.concatenate(prior)) if m else np.zeros((0, 0))
@@ -728,23 +724,13 @@ class _Recorder:
         *,
         predicted: bool,
         g_key: int | None = None,
-        g_steps: Sequence[gtsam.GaussianFactor] = (),
     ) -> None:
         """Take the causal estimate of keyframe ``j`` from the density ``D`` (completed by :meth:`flush`).
 
         ``g_key``: the G state of the keyframe's GNSS epoch, recorded with the shared states where
         the density holds it (else its stationary prior stands in: independent, no information).
-        ``g_steps``: the chain's steps into it, added for this estimate only (the backward
-        prediction: the step from the later epoch is process knowledge, not the keyframe's data).
         """
         kind = "predicted" if predicted else "filtered"
-        if g_steps and kind in self.shared:
-            D2 = gtsam.GaussianFactorGraph()
-            for i in range(D.size()):
-                D2.push_back(D.at(i))
-            for gf in g_steps:
-                D2.push_back(gf)
-            D = D2
         keys = D.keys()
         pose = values.atPose3(X(j))
         v, bias = values.atVector(V(j)), values.atConstantBias(B(j)).vector()
@@ -757,21 +743,19 @@ class _Recorder:
             return
         joint = kind in self.shared and bool(self.m) and all(keys.count(k) for k in self.extra_keys)
         ks = [X(j), V(j), B(j)] + (self.extra_keys if joint else [])
-        has_g = joint and g_key is not None and bool(keys.count(g_key))
-        if has_g:
-            assert g_key is not None
+        with_g = joint and self.g_sigma is not None
+        held = with_g and g_key is not None and bool(keys.count(g_key))
+        if held and g_key is not None:
             ks.append(g_key)
         H, eta = dense_hessian(D, ks)
         c = None
         if joint:
-            c = np.concatenate([values.atVector(k) for k in self.extra_keys] + [np.zeros(0)])
-            if self.g_sigma is not None:
-                if has_g:
-                    assert g_key is not None
-                    c = np.concatenate([c, values.atVector(g_key)])
-                else:  # the stationary prior of the error state, independent of everything else
-                    H, eta = _insert_prior(H, eta, _dims(ks, values), self.g_sigma**-2)
-                    c = np.concatenate([c, np.zeros(3)])
+            parts = [values.atVector(k) for k in ks[3:]]
+            if with_g and not held:  # the stationary prior of the error state, independent of the rest
+                assert self.g_sigma is not None
+                H, eta = _insert_prior(H, eta, self.g_at, self.g_sigma**-2)
+                parts.append(np.zeros(3))
+            c = np.concatenate(parts) if parts else np.zeros(0)
         self.pending.append((kind, j, H, eta, pose, v, bias, c))
 
     def flush(self) -> None:
