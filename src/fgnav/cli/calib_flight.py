@@ -92,7 +92,7 @@ def time_offsets(
     from fgnav.calib.rig_update import with_note
     from fgnav.io import load_flight
     from fgnav.ppk.batch import BatchOptions
-    from fgnav.ppk.refine import apply_time_offsets, estimate_time_offsets
+    from fgnav.ppk.refine import aiding_sensor, apply_time_offsets, current_time_offset, estimate_time_offsets
     from fgnav.rig import load_rig
 
     if drift and into_imu:
@@ -104,10 +104,10 @@ def time_offsets(
     click.echo(f"{res.iterations} solve(s); offsets added to each sensor's stamps (rig time_offset_s):")
     click.echo("sensor     rig [s]     estimate [s]   sigma [ms]   determined")
     for s, v in res.offset_s.items():
-        old = rig.gnss.time_offset_s if s == "gnss" else rig.station(s).time_offset_s
+        old = current_time_offset(rig, s)
         line = f"{s:9s} {old:+9.4f}   {v:+12.4f}   {res.sigma_s[s] * 1e3:10.2f}   {'yes' if res.observed[s] else 'NO'}"
         if s in res.drift:
-            epoch = res.rig.gnss.time_drift_epoch_s if s == "gnss" else res.rig.station(s).time_drift_epoch_s
+            epoch = aiding_sensor(res.rig, s).time_drift_epoch_s
             d_ppm, s_ppm = res.drift[s][0] * 1e6, res.drift[s][1] * 1e6
             line += f"   drift {d_ppm:+.1f} +- {s_ppm:.1f} ppm (the offset at t = {epoch:.3f} s)"
         click.echo(line)

@@ -144,19 +144,26 @@ def as_streams(flight: Flight | FlightStreams) -> FlightStreams:
     return flight if isinstance(flight, FlightStreams) else flight.typed()
 
 
-def sensor_times(fs: FlightStreams, stamp_ns: Any, sensor: GnssConfig | Station) -> FloatArray:
-    """Solver times [s] of an aiding sensor's stamps with its clock corrected.
+def clock_offset(sensor: GnssConfig | Station, t_s: Any, first_imu_s: float) -> Any:
+    """The rig's clock correction of an aiding sensor at its stamps ``t_s`` (solver time) [s].
 
-    ``t + time_offset_s + 1e-6 time_drift_ppm (t - epoch)``, the epoch being the sensor's
-    ``time_drift_epoch_s`` or, without one, the flight's first IMU sample (``docs/rig.md``).
+    ``time_offset_s + 1e-6 time_drift_ppm (t - epoch)``, the epoch being the sensor's
+    ``time_drift_epoch_s`` or, without one, the flight's first IMU sample ``first_imu_s``
+    (``docs/rig.md``).
     """
+    epoch = first_imu_s if sensor.time_drift_epoch_s is None else sensor.time_drift_epoch_s
+    return sensor.time_offset_s + 1e-6 * sensor.time_drift_ppm * (np.asarray(t_s, float) - epoch)
+
+
+def first_imu_time(fs: FlightStreams) -> float:
+    """Solver time of the flight's first IMU sample [s] (the default epoch of a rig clock drift)."""
+    return float(fs.t_s(fs.imu.stamp_ns[:1])[0])
+
+
+def sensor_times(fs: FlightStreams, stamp_ns: Any, sensor: GnssConfig | Station) -> FloatArray:
+    """Solver times [s] of an aiding sensor's stamps with its clock corrected (:func:`clock_offset`)."""
     t = fs.t_s(stamp_ns)
-    out: FloatArray = t + sensor.time_offset_s
-    if sensor.time_drift_ppm != 0.0:
-        epoch = sensor.time_drift_epoch_s
-        if epoch is None:
-            epoch = float(fs.t_s(fs.imu.stamp_ns[:1])[0])
-        out = out + 1e-6 * sensor.time_drift_ppm * (t - epoch)
+    out: FloatArray = t + clock_offset(sensor, t, first_imu_time(fs))
     return out
 
 

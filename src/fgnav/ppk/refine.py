@@ -27,10 +27,10 @@ from fgnav.core.streams import FlightStreams
 from fgnav.errors import SolverError
 from fgnav.io.flight import Flight
 from fgnav.ppk.batch import BatchOptions, solve_batch
-from fgnav.ppk.measurements import as_streams
+from fgnav.ppk.measurements import as_streams, clock_offset, first_imu_time
 from fgnav.ppk.problem.extra import StateEstimate
 from fgnav.ppk.solution import Solution
-from fgnav.rig import Channel, Rig
+from fgnav.rig import Channel, GnssConfig, Rig, Station
 
 logger = logging.getLogger(__name__)
 
@@ -145,9 +145,14 @@ class TimeOffsets:
         return float(rig.imu.time_offset_s - (self.offset_s[sensor] - current_time_offset(rig, sensor)))
 
 
+def aiding_sensor(rig: Rig, sensor: str) -> GnssConfig | Station:
+    """The rig's section of an aiding sensor: ``gnss`` or a station id."""
+    return rig.gnss if sensor == "gnss" else rig.station(sensor)
+
+
 def current_time_offset(rig: Rig, sensor: str) -> float:
     """The rig's ``time_offset_s`` of an aiding sensor (``gnss`` or a station id) [s]."""
-    return float(rig.gnss.time_offset_s if sensor == "gnss" else rig.station(sensor).time_offset_s)
+    return float(aiding_sensor(rig, sensor).time_offset_s)
 
 
 def apply_time_offsets(
@@ -172,19 +177,14 @@ def apply_time_offsets(
     return dataclasses.replace(rig, gnss=one(rig.gnss, "gnss"), stations=tuple(one(s, s.id) for s in rig.stations))
 
 
-def _sensor(rig: Rig, name: str) -> Any:
-    return rig.gnss if name == "gnss" else rig.station(name)
-
-
-def _drift_update(rig: Rig, est: StateEstimate, t_first_s: float) -> tuple[float, tuple[float, float]]:
+def _drift_update(rig: Rig, est: StateEstimate, first_imu_s: float) -> tuple[float, tuple[float, float]]:
     """A drift solve's correction ``T0 + T1 (t - t_ref)`` added to the sensor's rig clock model.
 
     Returns the new ``time_offset_s`` (at ``t_ref``) and ``(time_drift_ppm, time_drift_epoch_s=t_ref)``.
     """
-    c = _sensor(rig, est.state.sensor)
+    c = aiding_sensor(rig, est.state.sensor)
     t_ref = est.state.reference_t_s
-    epoch = t_first_s if c.time_drift_epoch_s is None else c.time_drift_epoch_s
-    offset = c.time_offset_s + 1e-6 * c.time_drift_ppm * (t_ref - epoch) + float(est.value[0])
+    offset = float(clock_offset(c, t_ref, first_imu_s)) + float(est.value[0])
     return offset, (c.time_drift_ppm + 1e6 * float(est.value[1]), t_ref)
 
 
@@ -218,8 +218,8 @@ def estimate_time_offsets(
     cur = rig
     if drift:
         fs = as_streams(flight)
-        t_imu = fs.t_s(fs.imu.stamp_ns[[0, -1]])
-        t_first, half = float(t_imu[0]), 0.5 * float(t_imu[1] - t_imu[0])
+        t_first = first_imu_time(fs)
+        half = 0.5 * (float(fs.t_s(fs.imu.stamp_ns[-1:])[0]) - t_first)
     history: list[dict[str, float]] = []
     sol: Solution | None = None
     est: list[StateEstimate] = []
@@ -235,10 +235,11 @@ def estimate_time_offsets(
             upd = {e.state.sensor: _drift_update(cur, e, t_first) for e in est}
             cur = apply_time_offsets(cur, {s: u[0] for s, u in upd.items()}, {s: u[1] for s, u in upd.items()})
             # a drift correction moves the offset by up to T1 * half the flight at its ends
-            corr = {e.state.sensor: abs(float(e.value[0])) + abs(float(e.value[1])) * half for e in est}
+            moved = [abs(float(e.value[0])) + abs(float(e.value[1])) * half for e in est]
         else:
             cur = apply_time_offsets(cur, {s: current_time_offset(cur, s) + c for s, c in corr.items()})
-        converged = max(abs(c) for c in corr.values()) < tol_s
+            moved = [abs(c) for c in corr.values()]
+        converged = max(moved) < tol_s
         ns = sol.diagnostics.get("noise_scale")
         if opts.noise_scale is None and opts.noise_estimation and ns:
             # the noise scale factors are estimated once and reused by the next solves (a full
@@ -268,7 +269,9 @@ def estimate_time_offsets(
         iterations=len(history),
         history=history,
         solution=sol,
-        drift={e.state.sensor: (1e-6 * _sensor(cur, e.state.sensor).time_drift_ppm, float(e.sigma[1])) for e in est}
+        drift={
+            e.state.sensor: (1e-6 * aiding_sensor(cur, e.state.sensor).time_drift_ppm, float(e.sigma[1])) for e in est
+        }
         if drift
         else {},
         warnings=tuple(warns),
