@@ -88,8 +88,8 @@ def test_the_options_switch_the_check() -> None:
 @pytest.mark.slow
 def test_residuals_the_offsets_do_not_explain_keep_the_first_solution() -> None:
     # the paper flight with a rig carrying calibration leftovers (seed 3): the radar's post-fit
-    # residuals fit stamps shifted by -12 +- 2 ms, and still do after the re-solve with the time
-    # offsets estimated; that re-solve lost accuracy (0.086/0.093 -> 0.091/0.100 m E/N), so the
+    # residuals fit stamps shifted by -12 +- 2 ms, and still do on the estimating solve with the time
+    # offsets applied; the re-solve with them had lost accuracy (0.086/0.093 -> 0.091/0.100 m E/N), so the
     # first solution is kept, with the warning
     from fgnav.ppk.evaluate import error_statistics
 

@@ -24,9 +24,10 @@ every default solve (:func:`fgnav.ppk.solve`):
    not determine (the state's sigma not well below its prior, or above 20 ms) is not applied: that
    sensor's sigmas are inflated by its rate times the test's offset instead and a warning names it
    and ``fgnav calib time``;
-4. if every sensor that fired still fires on the re-solved solution, with at least ``UNEXPLAINED``
-   of its first offset, the offsets did not explain the residuals: the first solution is returned
-   with a warning (``diagnostics["time_offsets_rejected"]``).
+4. if every sensor that fired still fires on the estimating solve with the corrected stamps, with
+   at least ``UNEXPLAINED`` of its first offset, the offsets did not explain the residuals: the
+   first solution is returned with a warning (``diagnostics["time_offsets_rejected"]``) and the
+   re-solve of step 3 is not run.
 
 The result names what was found and done in ``diagnostics["time_offsets"]``, a warning, the
 trajectory header (``clock_offsets`` and the notes) and the CLI output. Switch it off with
@@ -64,8 +65,9 @@ DETECT_SIGMAS = 5.0
 DETECT_MIN_S = 0.01
 """... and at least this large [s] (the report's ``time_offset_min_s``)."""
 UNEXPLAINED = 0.5
-"""When every sensor that fired still fires after the re-solve with at least this share of its
-first test offset, the time-offset states did not explain it: the first solution is kept. The
+"""When every sensor that fired still fires on the estimating solve with the corrected stamps, with
+at least this share of its first test offset, the time-offset states did not explain it: the first
+solution is kept and the re-solve is not run. The
 paper flight with calibration leftovers (seed 3, radar -12 +- 2 ms before and after) lost 6-8 %
 of its accuracy to the re-solve (batch 0.086/0.093 -> 0.091/0.100 m E/N)."""
 
@@ -261,6 +263,12 @@ def check_time_offsets(
     unobserved = sorted(s for s in fired_names if s not in ok)
     applied = {s: current[s] + float(e.value[0]) for s, e in ok.items()}
     rig1 = apply_time_offsets(rig, applied) if applied else rig
+    if not unobserved:
+        # the estimating solve with the corrected stamps: if the residuals still fit the same
+        # shifts, the offsets explain nothing, and the re-solve is not run
+        pre = detect(est_sol, streams, rig1, options)
+        if _unexplained(fired, pre):
+            return _rejected(sol, m, names, tests, pre, t0, c0, est_sol)
     warns: list[str] = []
     inflate: dict[str, float] = {}
     for s in unobserved:
@@ -286,12 +294,6 @@ def check_time_offsets(
     rows, final = _report(final, m, by, ok, current, applied, fired, tests)
     after = detect(final, streams, rig1, options)
     still = _fired([x for x in after if x.sensor not in unobserved])
-    first = {x.sensor: x for x in fired}
-    kept = {
-        x.sensor for x in still if x.sensor in first and abs(x.offset_s) >= UNEXPLAINED * abs(first[x.sensor].offset_s)
-    }
-    if not unobserved and kept == set(first):
-        return _rejected(sol, m, names, tests, after, t0, c0, est_sol)
     for x in still:
         warns.append(
             f"{x.sensor}: after the time-offset estimate its post-fit residuals still fit its stamps shifted by "
@@ -309,22 +311,59 @@ def check_time_offsets(
         f"clock offsets: the post-fit residuals fit shifted stamps ({names}); re-solved with the time "
         f"offsets estimated against the IMU (added to the rig's time_offset_s): {summary}"
     )
-    tr = final.trajectory
-    notes = "; ".join(x for x in (str(tr.meta.get("notes", "")), note, *warns) if x)
-    traj = dataclasses.replace(tr, meta={**tr.meta, "clock_offsets": summary, "notes": notes})
-    diag = {
-        **final.diagnostics,
-        "time_offsets": rows,
-        "time_offset_tests": [_test_row(x) for x in tests],
-        "time_offset_tests_after": [_test_row(x) for x in after],
-        "time_offset_warnings": warns,
-    }
-    tm = dict(final.timings_s)
-    tm["first_solve"] = float(sol.timings_s.get("total", 0.0))
+    return _annotated(
+        final,
+        sol,
+        est_sol,
+        t0,
+        c0,
+        [note, *warns],
+        {"clock_offsets": summary},
+        {"time_offsets": rows, "time_offset_warnings": warns},
+        tests,
+        after,
+    )
+
+
+def _annotated(
+    out: Solution,
+    sol: Solution,
+    est_sol: Solution,
+    t0: float,
+    c0: float,
+    notes: list[str],
+    meta: dict[str, Any],
+    diag: dict[str, Any],
+    tests: list[TimeOffsetTest],
+    after: list[TimeOffsetTest],
+) -> Solution:
+    """``out`` (the re-solve, or the first solution kept) with the check's notes, diagnostics and timings."""
+    tr = out.trajectory
+    text = "; ".join(x for x in (str(tr.meta.get("notes", "")), *notes) if x)
+    tm = dict(out.timings_s)
+    if out is not sol:
+        tm["first_solve"] = float(sol.timings_s.get("total", 0.0))
     tm["time_offset_estimate"] = float(est_sol.timings_s.get("total", 0.0))
     tm["time_offset_check_cpu"] = time.process_time() - c0
     tm["total"] = float(sol.timings_s.get("total", 0.0)) + time.perf_counter() - t0
-    return Solution(trajectory=traj, method=final.method, timings_s=tm, diagnostics=diag)
+    return Solution(
+        trajectory=dataclasses.replace(tr, meta={**tr.meta, **meta, "notes": text}),
+        method=out.method,
+        timings_s=tm,
+        diagnostics={
+            **out.diagnostics,
+            **diag,
+            "time_offset_tests": [_test_row(x) for x in tests],
+            "time_offset_tests_after": [_test_row(x) for x in after],
+        },
+    )
+
+
+def _unexplained(fired: list[TimeOffsetTest], after: list[TimeOffsetTest]) -> bool:
+    """Whether every sensor that fired still fires, with at least ``UNEXPLAINED`` of its first offset."""
+    first = {x.sensor: abs(x.offset_s) for x in fired}
+    kept = {x.sensor for x in _fired(after) if x.sensor in first and abs(x.offset_s) >= UNEXPLAINED * first[x.sensor]}
+    return kept == set(first)
 
 
 def _rejected(
@@ -345,25 +384,8 @@ def _rejected(
         f"correlated with the motion); the solution with the rig's clocks is kept (fgnav calib time to check)"
     )
     logger.warning("%s: %s", m.value, msg)
-    tr = sol.trajectory
-    notes = "; ".join(x for x in (str(tr.meta.get("notes", "")), f"clock offsets: {msg}") if x)
-    diag = {
-        **sol.diagnostics,
-        "time_offset_tests": [_test_row(x) for x in tests],
-        "time_offset_tests_after": [_test_row(x) for x in after],
-        "time_offset_warnings": [msg],
-        "time_offsets_rejected": True,
-    }
-    tm = dict(sol.timings_s)
-    tm["time_offset_estimate"] = float(est_sol.timings_s.get("total", 0.0))
-    tm["time_offset_check_cpu"] = time.process_time() - c0
-    tm["total"] = float(sol.timings_s.get("total", 0.0)) + time.perf_counter() - t0
-    return Solution(
-        trajectory=dataclasses.replace(tr, meta={**tr.meta, "notes": notes}),
-        method=sol.method,
-        timings_s=tm,
-        diagnostics=diag,
-    )
+    diag = {"time_offset_warnings": [msg], "time_offsets_rejected": True}
+    return _annotated(sol, sol, est_sol, t0, c0, [f"clock offsets: {msg}"], {}, diag, tests, after)
 
 
 def _test_row(x: TimeOffsetTest) -> dict[str, Any]:
