@@ -88,7 +88,7 @@ def test_drift_is_estimated_and_written() -> None:
     # the drift of the GNSS relative to the stations is determined: 300 ppm to within 30
     assert abs(d["gnss"] - d["laser1"] - 300.0) < 30.0 and abs(d["gnss"] - d["radar1"] - 300.0) < 30.0, d
     # their common drift against this IMU is not (about 160 ppm): said so, and consistent with its sigma
-    assert all("time drift" in w and "unobservable" in w for w in res.warnings if "drift" in w)
+    assert any(w.startswith("laser1 time drift") and "unobservable" in w for w in res.warnings), res.warnings
     assert abs(d["laser1"]) < 3 * res.drift["laser1"][1] * 1e6
     # written: ppm and the epoch the offsets hold at (mid-flight)
     mid = 0.5 * (fl.imu["t"].iloc[0] + fl.imu["t"].iloc[-1])
