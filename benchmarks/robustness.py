@@ -129,6 +129,7 @@ class FaultRow:
     seconds: float = 0.0
     warnings: int = 0
     z_rms_window: tuple[float, float, float] = (float("nan"),) * 3
+    z_att_window: tuple[float, float, float] = (float("nan"),) * 3
 
     @property
     def verdict(self) -> str:
@@ -235,7 +236,27 @@ def pooled(rows: list[FaultRow], n_seeds: int) -> FaultRow:
                 np.average(np.array([r.z_rms_window for r in ok]) ** 2, axis=0, weights=[r.epochs for r in ok])
             )
         ),
+        tuple(  # type: ignore[arg-type]
+            float(v)
+            for v in np.sqrt(
+                np.average(np.array([r.z_att_window for r in ok]) ** 2, axis=0, weights=[r.epochs for r in ok])
+            )
+        ),
     )
+
+
+def _attitude_z(truth: object, tr: object, w: np.ndarray) -> tuple[float, float, float]:
+    """RMS of the attitude error over its 1-sigma per body axis in the window (NaN without attitude sigmas)."""
+    from scipy.spatial.transform import Rotation, Slerp
+
+    from fgnav.frames import log_so3
+
+    sig = getattr(tr, "sigma_att", None)
+    if sig is None or not w.any():
+        return (float("nan"),) * 3
+    R_true = Slerp(truth.t_s, Rotation.from_matrix(truth.enu_R_body))(tr.t_s[w]).as_matrix()  # type: ignore[attr-defined]
+    e = log_so3(np.swapaxes(R_true, 1, 2) @ tr.enu_R_body[w])  # type: ignore[attr-defined]
+    return tuple(float(v) for v in np.sqrt(np.mean((e / sig[w]) ** 2, axis=0)))  # type: ignore[return-value]
 
 
 def run_scenario(sc: Scenario, seed: int, methods: Sequence[str] = ("combined", "batch")) -> list[FaultRow]:
@@ -299,6 +320,7 @@ def run_scenario(sc: Scenario, seed: int, methods: Sequence[str] = ("combined", 
                 dt,
                 len(sim.flight.meta.get("warnings", [])),
                 tuple(np.sqrt(np.mean((err[w] / tr.sigma_p[w]) ** 2, axis=0))) if w.any() else (float("nan"),) * 3,
+                _attitude_z(truth, tr, w),
             )
         )
     return rows
@@ -311,16 +333,18 @@ def _pct(x: float) -> str:
 def report_faults(rows: list[FaultRow]) -> str:
     head = (
         "| scenario | method | completes | window epochs | QC-flagged % | inside 2σ E/N/U % (window) | "
-        "inside 2σ E/N/U % (flight) | error/σ RMS E/N/U (window) | max horiz. error (window) m | true rej. % | "
+        "inside 2σ E/N/U % (flight) | error/σ RMS E/N/U (window) | attitude error/σ RMS x/y/z (window) | "
+        "max horiz. error (window) m | true rej. % | "
         "false rej. % | verdict |"
     )
     out = ["### Fault scenarios (paper flight, seed as given; with --seeds, the windows of N seeds pooled)", "", head]
-    out.append("|" + "---|" * 12)
+    out.append("|" + "---|" * 13)
     for r in rows:
         out.append(
             f"| {r.scenario} | {r.method} | {r.completed} | {r.epochs} | {_pct(r.flagged)} | "
             f"{'/'.join(_pct(x) for x in r.inside_window)} | {'/'.join(_pct(x) for x in r.inside_flight)} | "
             f"{'/'.join('-' if x != x else f'{x:.2f}' for x in r.z_rms_window)} | "
+            f"{'/'.join('-' if x != x else f'{x:.2f}' for x in r.z_att_window)} | "
             f"{'-' if r.max_err_h != r.max_err_h else f'{r.max_err_h:.2f}'} | "
             f"{_pct(r.true_rej)} | {_pct(r.false_rej)} | "
             f"{r.verdict} |"
