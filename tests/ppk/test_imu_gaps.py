@@ -137,3 +137,76 @@ def test_saturated_accelerometer_is_bridged_with_honest_sigma(caplog: pytest.Log
     z = np.sqrt(np.mean((err[w] / sig[w]) ** 2, axis=0))
     assert (z < 2.5).all(), z
     assert np.hypot(err[w, 0], err[w, 1]).max() < 0.6
+
+
+def test_attitude_sigma_over_a_10_s_gap_in_a_manoeuvre_is_honest() -> None:
+    """A 10 s gap over the paper flight's manoeuvre at 150 s: the bridge misses up to 6 deg of roll.
+
+    With the gap's rate uncertainty taken from 2 s of straight flight next to it, the batch said
+    roll 1-sigma 1.1 deg against a 6 deg error (RMS error/sigma 3.9 over 4 seeds), and the passes
+    of the default method disagreed beyond their sigmas, so it took one pass with its wider
+    covariance (position error/sigma 0.5-0.7 against the batch's 0.7-1.0). The bridge's error
+    measured on the record around the gap (``fgnav.ppk.imu._bridge_errors``) gives both methods
+    an attitude sigma that covers the error, and the same fused covariance.
+    """
+    from scipy.spatial.transform import Rotation, Slerp
+
+    from fgnav.frames import log_so3
+
+    sim = simulate_paper_flight(
+        PaperScenario(seed=2024, duration_s=200.0, faults=SensorFaults(imu_gaps=((150.0, 10.0),)))
+    )
+    truth = Slerp(sim.truth.t_s, Rotation.from_matrix(sim.truth.enu_R_body))
+    sig_p = {}
+    for method in ("batch", "combined"):
+        tr = ppk.solve(sim.flight, sim.rig, method=method).trajectory
+        w = (tr.t_s >= 150.0) & (tr.t_s <= 160.0)
+        e = log_so3(np.swapaxes(truth(tr.t_s[w]).as_matrix(), 1, 2) @ tr.enu_R_body[w])
+        z = np.abs(e) / tr.sigma_att[w]
+        assert np.degrees(np.abs(e[:, 0])).max() > 1.5  # the gap does hide a roll the bridge misses
+        assert z.max() < 3.0 and np.all(np.sqrt(np.mean(z**2, axis=0)) < 1.5), (method, z.max(axis=0))
+        sig_p[method] = tr.sigma_p[w]
+        if method == "combined":
+            assert not (np.asarray(tr.extra["sep_flag"])[w] > 0).any()
+    ratio = np.median(sig_p["combined"] / sig_p["batch"], axis=0)
+    assert np.all(np.abs(ratio - 1.0) < 0.15), ratio
+
+
+@pytest.fixture(scope="module")
+def gap_in_manoeuvre():  # type: ignore[no-untyped-def]
+    return simulate_paper_flight(
+        PaperScenario(seed=2024, duration_s=200.0, faults=SensorFaults(imu_gaps=((150.0, 10.0),)))
+    )
+
+
+def test_noise_estimation_is_not_disabled_by_an_imu_gap(gap_in_manoeuvre) -> None:  # type: ignore[no-untyped-def]
+    """The gap's covariance was counted in each of the four IMU noise components: every group came
+    out "not estimable" (redundancies of 400-2000) and kept 1."""
+    from fgnav.ppk.measurements import as_streams
+    from fgnav.ppk.problem.noise import estimate_noise_scale
+    from fgnav.ppk.problem.options import ProblemOptions
+
+    ns = estimate_noise_scale(as_streams(gap_in_manoeuvre.flight), gap_in_manoeuvre.rig, ProblemOptions())
+    for g in ("gnss_pos", "laser1_range", "laser1_angles", "radar1_range", "accel"):
+        assert not any(n.startswith(f"noise scale: {g} not estimable") for n in ns.notes), ns.notes
+        assert ns.factors[g] != 1.0 and 0.8 < ns.factors[g] < 1.25, (g, ns.factors[g])
+
+
+def test_backward_alignment_does_not_reach_across_an_imu_gap(gap_in_manoeuvre) -> None:  # type: ignore[no-untyped-def]
+    """The end's velocity-matching window spanned the gap (110-168 s): heading 24 deg off, 1-sigma
+    2.2 deg; then the passes disagreed over the last 27 s and the fused output took one of them."""
+    from scipy.spatial.transform import Rotation
+
+    from fgnav.frames import matrix2rpy, wrap_angle
+    from fgnav.ppk.problem import build_problem
+    from fgnav.ppk.problem.options import ProblemOptions
+
+    sim = gap_in_manoeuvre
+    al = build_problem(sim.flight, sim.rig, ProblemOptions(), backward=True).align
+    R_true = Rotation.from_matrix(sim.truth.enu_R_body[np.searchsorted(sim.truth.t_s, al.t_s)]).as_matrix()
+    yaw_err = float(wrap_angle(matrix2rpy(al.enu_R_body)[2] - matrix2rpy(R_true)[2]))
+    assert al.t_s >= 159.9 or "carried" in al.heading_from, (al.t_s, al.heading_from)
+    assert abs(yaw_err) < 3.0 * float(al.sigma_rpy[2]), (np.degrees(yaw_err), np.degrees(al.sigma_rpy[2]))
+    tr = ppk.solve(sim.flight, sim.rig, method="combined").trajectory
+    after = tr.t_s > 162.0
+    assert not (np.asarray(tr.extra["sep_flag"])[after] > 0).any(), tr.meta["separation_spans"]

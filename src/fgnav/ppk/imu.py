@@ -9,16 +9,19 @@ reports interval averages. Logs whose samples are instantaneous (ROS, MCAP, Data
 at ``t[k]`` is taken as the average over the interval centred on it, which ends half a sample
 later (midpoint rule).
 
-IMU gaps (issue 16): an interval longer than :data:`GAP_FACTOR` median intervals is a gap. Its
-sample is held across the gap (zero-order hold), which is all the data say, but the motion
+IMU gaps (issue 16): an interval longer than :data:`GAP_FACTOR` median intervals is a gap. The
+bridge interpolates linearly between the 0.2 s means on either side of the gap, but the motion
 during the gap is unknown: the preintegration adds, for the pieces inside a gap of length
-``D``, a covariance ``sigma_f^2 D`` to the accelerometer and ``sigma_w^2 D`` to the gyro noise
-(so the velocity and attitude variance the gap adds is ``sigma^2 D^2``, a constant unknown
-deviation of the held sample), with ``sigma_f``, ``sigma_w`` the variability of the specific
-force and rate measured within :data:`GAP_CONTEXT_S` of the gap (std of 0.2 s block means, so
-that white noise does not count), half the jump across the gap and the white noise of a 0.2 s
-mean, added in quadrature. The bridge interpolates linearly between the 0.2 s means on either
-side of the gap.
+``D``, a covariance ``sigma_f^2 D`` to the accelerometer and ``sigma_w^2 D`` to the gyro noise,
+so the velocity and attitude increments over the gap get the variance ``(sigma D)^2``. That
+variance is the bridge's own error measured on the record (:func:`_bridge_errors`): every stretch
+of length ``D`` of intact samples within :data:`GAP_CONTEXT_GAPS` gap lengths (and
+:data:`GAP_CONTEXT_S`) on either side is bridged the same way, and the RMS per axis of the
+difference between its integrated samples and the integrated bridge is ``sigma D`` (plus the
+white noise of a 0.2 s mean). A 10 s gap over a turn thus gets the attitude uncertainty of the
+turns nearby, and a 0.1 s gap only what 0.1 s of that motion holds. With too little intact data
+around (fewer than :data:`GAP_MIN_WINDOWS` stretches), the spread of the 0.2 s means within
+:data:`GAP_CONTEXT_S` and half the jump across the gap, added in quadrature, are taken instead.
 The rotation-compensation term uses the nominal interval, not the gap's.
 
 Accelerometer saturation (issue 16): a sensor driven past its range reports its range value, so
@@ -62,7 +65,11 @@ CLIP_MERGE_S = 0.25
 GAP_FACTOR = 5.0
 """An IMU interval longer than this many median intervals is a gap."""
 GAP_CONTEXT_S = 2.0
-"""Seconds of IMU data on each side of a gap that set the spread of the unknown motion in it."""
+"""Seconds of IMU data on each side of a gap, beyond its own length multiples, that set the unknown motion in it."""
+GAP_CONTEXT_GAPS = 3.0
+"""Gap lengths of IMU data on each side of a gap whose stretches measure the bridge's error (:func:`_bridge_errors`)."""
+GAP_MIN_WINDOWS = 4
+"""Fewest stretches of intact data around a gap for the measured bridge error (else the local spread)."""
 GAP_BLOCK_S = 0.2
 """Block length [s] whose means measure that spread (the white noise averages out)."""
 
@@ -172,6 +179,30 @@ def prepare_imu(flight: Flight | FlightStreams, rig: Rig, *, rotation_compensati
             float(t0[k]),
         )
     return ImuSamples(t_s=t, accel_body=acc, gyro_body=gyr, gap_accel_sigma=sa, gap_gyro_sigma=sw, gap_length_s=gl)
+
+
+def gap_spans(imu: ImuSamples) -> tuple[tuple[float, float], ...]:
+    """``(start, end)`` [s] of each bridged span: from the last sample before it to the one that ends it."""
+    if imu.gap_accel_sigma is None and imu.gap_gyro_sigma is None:
+        return ()
+    t = imu.t_s
+    return tuple((float(t[max(a - 1, 0)]), float(t[b - 1])) for a, b in true_runs(imu.gaps))
+
+
+def gap_rotation_sigma(imu: ImuSamples, t0: float, t1: float) -> float:
+    """1-sigma [rad] the IMU gaps between ``t0`` and ``t1`` add to a rotation carried by the gyros.
+
+    Each gap of length ``D`` adds ``|sigma_w| D`` (the norm over the axes of the rate sigma that
+    the preintegration gets for it; independent gaps add in quadrature).
+    """
+    if imu.gap_gyro_sigma is None or imu.gap_length_s is None:
+        return 0.0
+    lo, hi = min(t0, t1), max(t0, t1)
+    inside = imu.gaps & (imu.t_s > lo) & (imu.t_s <= hi)
+    var = 0.0
+    for a, _ in true_runs(inside):
+        var += float(np.sum(imu.gap_gyro_sigma[a] ** 2)) * float(imu.gap_length_s[a]) ** 2
+    return math.sqrt(var)
 
 
 def missing_spans(flight: Flight | FlightStreams, rig: Rig) -> list[tuple[float, float]]:
@@ -298,19 +329,67 @@ def _gap_sigmas(
     block = max(1, int(round(GAP_BLOCK_S / nominal)))
     floor_a = rig.imu.accelerometer_noise_density / math.sqrt(nominal * block)
     floor_w = rig.imu.gyroscope_noise_density / math.sqrt(nominal * block)
+    dt = np.diff(t, prepend=t[0] - nominal)
     for k in np.flatnonzero(gap):
         if k == 0:
             continue
-        near = ((t >= t[k - 1] - GAP_CONTEXT_S) & (t <= t[k - 1])) | ((t >= t[k]) & (t <= t[k] + GAP_CONTEXT_S))
+        D = float(t[k] - t[k - 1])
+        reach = GAP_CONTEXT_GAPS * D + GAP_CONTEXT_S
+        sides = (
+            np.flatnonzero((t >= t[k - 1] - reach) & (t <= t[k - 1])),
+            np.flatnonzero((t >= t[k]) & (t <= t[k] + reach)),
+        )
         for out, x, floor in ((sa, acc, floor_a), (sw, gyr, floor_w)):
-            # the spread of the motion, not of the white noise: std of short block means
+            e = [_bridge_errors(t, dt, x, gap, idx, D, block) for idx in sides if len(idx)]
+            err = np.concatenate(e) if e else np.zeros((0, 3))
+            if len(err) >= GAP_MIN_WINDOWS:
+                out[k] = np.sqrt(np.mean(err**2, axis=0) / D**2 + floor**2)
+                continue
+            # too little intact data around the gap: the spread of the motion next to it
+            near = np.concatenate(sides) if sides[0].size or sides[1].size else np.zeros(0, int)
             xs = x[near]
             nb = len(xs) // block
-            means = xs[: nb * block].reshape(nb, block, 3).mean(axis=0 if nb <= 1 else 1) if nb > 1 else xs
+            means = xs[: nb * block].reshape(nb, block, 3).mean(axis=1) if nb > 1 else xs
             spread = means.std(axis=0) if len(means) > 1 else np.zeros(3)
             before, after = _edge_means(x, int(k), block)
             out[k] = np.sqrt(spread**2 + (0.5 * (after - before)) ** 2 + floor**2)
     return sa, sw
+
+
+def _bridge_errors(
+    t: FloatArray, dt: FloatArray, x: Array3, gap: np.ndarray, idx: np.ndarray, length_s: float, block: int
+) -> Array3:
+    """Errors of the gap bridge on intact stretches of the record (module docstring).
+
+    Every stretch ``(t[i0], t[i1]]`` of about ``length_s`` among the contiguous samples ``idx``
+    whose ``block`` samples on either side are intact too is bridged as :func:`_bridge` would:
+    linearly between the mean of the block ending at ``i0`` and that of the block starting at
+    ``i1``. Returns the integrated samples minus the integrated bridge, one row per stretch (at
+    most 400, evenly spread).
+    """
+    lo, hi = int(idx[0]), int(idx[-1])
+    if hi - lo < 2 * block + 1:
+        return np.zeros((0, 3))
+    seg = slice(lo, hi + 1)
+    ts, xs, bad = t[seg], x[seg], gap[seg].copy()
+    bad[0] = False  # the first sample's interval lies before the stretch
+    F = np.vstack([np.zeros((1, 3)), np.cumsum(xs * dt[seg][:, None], axis=0)])  # F[j]: integral up to ts[j-1]
+    C = np.vstack([np.zeros((1, 3)), np.cumsum(xs, axis=0)])
+    nbad = np.r_[0, np.cumsum(bad)]
+    i0 = np.arange(block - 1, len(ts))
+    i1 = np.searchsorted(ts, ts[i0] + length_s)
+    ok = i1 + block <= len(ts)
+    i0, i1 = i0[ok], i1[ok]
+    ok = nbad[i1 + block] - nbad[i0 - block + 2] == 0  # no gap inside the stretch nor its blocks
+    i0, i1 = i0[ok], i1[ok]
+    if len(i0) > 400:
+        pick = np.linspace(0, len(i0) - 1, 400).round().astype(int)
+        i0, i1 = i0[pick], i1[pick]
+    a0 = (C[i0 + 1] - C[i0 + 1 - block]) / block
+    a1 = (C[i1 + block] - C[i1]) / block
+    span = (ts[i1] - ts[i0])[:, None]
+    err: Array3 = (F[i1 + 1] - F[i0 + 1]) - span * 0.5 * (a0 + a1)
+    return err
 
 
 SMOOTH_HALF_WINDOW_S = 0.5
@@ -386,6 +465,8 @@ def preintegrate(
     t_nodes: FloatArray,
     params: gtsam.PreintegrationCombinedParams,
     bias: gtsam.imuBias.ConstantBias | None = None,
+    *,
+    gap_noise: bool = True,
 ) -> list[gtsam.PreintegratedCombinedMeasurements]:
     """Preintegrated measurements between consecutive nodes.
 
@@ -394,6 +475,9 @@ def preintegrate(
         t_nodes: (K,) strictly increasing node times [s].
         params: from :func:`preintegration_params`.
         bias: linearization point of the residual biases (default zero).
+        gap_noise: add the covariance of the unknown motion in IMU gaps (module docstring); off
+            for the noise components of :func:`fgnav.ppk.problem.noise.imu_components`, which
+            hold the rig's densities alone.
 
     Returns:
         K-1 preintegrated measurements, element i from node i to node i+1.
@@ -403,7 +487,7 @@ def preintegrate(
     acc, gyr = imu.accel_body, imu.gyro_body
     out: list[gtsam.PreintegratedCombinedMeasurements] = []
     gaps = imu.gaps
-    if not gaps.any():
+    if not gaps.any() or not gap_noise:
         pim = gtsam.PreintegratedCombinedMeasurements(params, bias)
         chunk = 1 << 15  # progress is reported per chunk of pieces: the loop itself stays bare
         with progress.task("preintegration", len(idx), unit="IMU pieces") as bar:

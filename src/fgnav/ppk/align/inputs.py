@@ -19,6 +19,8 @@ if TYPE_CHECKING:
 
 def inputs_from_solver(imu: ImuSamples, meas: Measurements, rig: Rig, env: NavEnvironment) -> AlignmentInputs:
     """Alignment inputs from the calibrated IMU, the collected measurements, the rig and the environment."""
+    from fgnav.ppk.imu import gap_spans
+
     g = meas.gnss
     ia = rig.initial_attitude
     hints = AlignmentHints(
@@ -48,6 +50,7 @@ def inputs_from_solver(imu: ImuSamples, meas: Measurements, rig: Rig, env: NavEn
         heading=meas.heading,
         hints=hints,
         epoch_year=meas.epoch_year,
+        imu_gaps_s=gap_spans(imu),
     )
 
 

@@ -128,6 +128,8 @@ class AlignmentInputs:
         heading: dual-antenna heading, or None.
         hints: the rig's alignment keys.
         epoch_year: decimal year of the flight for the geomagnetic model, or None (unknown).
+        imu_gaps_s: ``(start, end)`` spans [s] the IMU record bridges (no samples): nothing carries
+            an attitude across them, so no velocity-matching window spans one.
     """
 
     t_s: FloatArray
@@ -151,6 +153,7 @@ class AlignmentInputs:
     heading: HeadingSeries | None = None
     hints: AlignmentHints = field(default_factory=AlignmentHints)
     epoch_year: float | None = None
+    imu_gaps_s: tuple[tuple[float, float], ...] = ()
 
     def carry_drift(self, dt_s: float) -> float:
         """1-sigma [rad] an attitude gains when the gyros carry it ``dt_s`` (residual bias and white noise)."""

@@ -199,6 +199,7 @@ class _Vectors:
     body: Array3  # (G, 3) int P f dt + P (w x l), body-at-t_0 frame
     H: FloatArray  # (G-1, 3, 3) predicted information of each interval (unit scale)
     w: FloatArray  # (G-1,) weights
+    seg: np.ndarray  # (G,) IMU gap count: even between gaps (equal: no gap between), odd inside one
 
 
 def _vectors(inp: AlignmentInputs, track: GyroTrack, opts: AlignOptions) -> _Vectors | None:
@@ -218,7 +219,10 @@ def _vectors(inp: AlignmentInputs, track: GyroTrack, opts: AlignOptions) -> _Vec
     w = 1.0 / var
     S = skew_rows(u0)
     H = w[:, None, None] * np.einsum("nji,njk->nik", S, S)
-    return _Vectors(tau=tau, v=v, var_v=var_v, P=P, body=body, H=H, w=w)
+    seg = np.zeros(len(tau), int)
+    for g0, g1 in inp.imu_gaps_s:
+        seg += (tau > g0).astype(int) + (tau >= g1).astype(int)
+    return _Vectors(tau=tau, v=v, var_v=var_v, P=P, body=body, H=H, w=w, seg=seg)
 
 
 def _yaw_sigma(H: FloatArray) -> FloatArray:
@@ -242,12 +246,15 @@ def choose_window(
     by ``drift_rate`` [rad/s] times the distance of its start from the flight's start (the gyro
     carry), reaches ``motion_target_sigma_deg`` is taken, else the best one seen up to three
     maximum windows into the flight, if it is below ``observable_sigma_deg``. ``at_end`` mirrors it.
+    No window spans an IMU gap or lies beyond one (the gyros carry nothing across it: a window over a
+    10 s gap in a manoeuvre gave the backward pass a heading 24 deg off with a 2.2 deg 1-sigma).
     """
-    tau, H = vec.tau, vec.H
+    tau, H, seg = vec.tau, vec.H, vec.seg
     G = len(tau)
     if at_end:
         tau = -tau[::-1]
         H = H[::-1]
+        seg = seg[::-1]
     target, limit = opts.motion_target_sigma_deg * DEG, opts.observable_sigma_deg * DEG
     best: tuple[int, int, float] | None = None
     a = 0
@@ -255,6 +262,7 @@ def choose_window(
         cum = np.cumsum(H[a:], axis=0)  # cum[k]: intervals a..a+k, window a..a+k+1
         length = tau[a + 1 :] - tau[a]
         ok = (length >= opts.motion_min_window_s) & (length <= opts.motion_max_window_s)
+        ok &= (seg[a + 1 :] == seg[0]) & (seg[a] == seg[0])  # no gap between the window and this end
         if ok.any():
             carry = drift_rate * float(tau[a] - tau[0])
             sig = np.hypot(np.where(ok, _yaw_sigma(cum), np.inf), carry)

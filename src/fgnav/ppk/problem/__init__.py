@@ -90,19 +90,25 @@ def _best_heading_at_end(end: Alignment, start: Alignment, imu: ImuSamples, rig:
     """The backward pass's alignment with the heading of the start carried by the gyros, when better.
 
     The heading known at the start (rig, log attitude, magnetometer, motion), carried over the
-    flight with the gyros, has a 1-sigma grown by the residual gyro bias and the white noise over
-    the carry; when that is smaller than the end's own, the end takes it (the tilt stays the
-    end's). So the backward pass is never worse off than the forward one for want of a heading.
+    flight with the gyros, has a 1-sigma grown by the residual gyro bias, the white noise over
+    the carry and the unknown rotation in the IMU gaps it crosses (:func:`fgnav.ppk.imu.gap_rotation_sigma`);
+    when that is smaller than the end's own, the end takes it (the tilt stays the end's). So the
+    backward pass is never worse off than the forward one for want of a heading.
     """
     import dataclasses
     import math
 
     from fgnav.frames import matrix2rpy, rpy2matrix
+    from fgnav.ppk.imu import gap_rotation_sigma
 
     if not start.heading_observable:
         return end
     T = abs(end.t_s - start.t_s)
-    drift = math.hypot(rig.imu.gyro_bias_sigma * T, rig.imu.gyroscope_noise_density * math.sqrt(T))
+    drift = math.hypot(
+        rig.imu.gyro_bias_sigma * T,
+        rig.imu.gyroscope_noise_density * math.sqrt(T),
+        gap_rotation_sigma(imu, start.t_s, end.t_s),
+    )
     sig = math.hypot(float(start.sigma_rpy[2]), drift)
     if end.heading_observable and sig >= float(end.sigma_rpy[2]):
         return end

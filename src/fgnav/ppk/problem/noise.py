@@ -293,7 +293,10 @@ def imu_components(pb: Problem) -> dict[str, list[gtsam.PreintegratedCombinedMea
     """The flight's preintegrated factors with only the accelerometer (or gyroscope) white noise.
 
     Their covariances are the components ``Q_accel``, ``Q_gyro`` of each factor's covariance (the
-    propagation is linear in the noise covariances).
+    propagation is linear in the noise covariances). The covariance an IMU gap adds for its unknown
+    motion (:mod:`fgnav.ppk.imu`) is in none of them: it is not a density of the rig, and counted in
+    each of the four it made the components sum to more than the factor's covariance (every
+    group then came out "not estimable" on a flight with a 10 s gap).
     """
     from fgnav.ppk.imu import preintegrate, preintegration_params
 
@@ -311,7 +314,7 @@ def imu_components(pb: Problem) -> dict[str, list[gtsam.PreintegratedCombinedMea
         for other, setter in setters.items():
             if other != group:
                 getattr(p, setter)(z)
-        out[group] = preintegrate(pb.imu, pb.t_nodes, p)
+        out[group] = preintegrate(pb.imu, pb.t_nodes, p, gap_noise=False)
     return out
 
 
