@@ -335,9 +335,10 @@ def _gap_sigmas(
             continue
         D = float(t[k] - t[k - 1])
         reach = GAP_CONTEXT_GAPS * D + GAP_CONTEXT_S
+        # t increases: each side is an index range (no scan of the whole record per gap)
         sides = (
-            np.flatnonzero((t >= t[k - 1] - reach) & (t <= t[k - 1])),
-            np.flatnonzero((t >= t[k]) & (t <= t[k] + reach)),
+            np.arange(np.searchsorted(t, t[k - 1] - reach), k),
+            np.arange(k, np.searchsorted(t, t[k] + reach, side="right")),
         )
         for out, x, floor in ((sa, acc, floor_a), (sw, gyr, floor_w)):
             e = [_bridge_errors(t, dt, x, gap, idx, D, block) for idx in sides if len(idx)]
