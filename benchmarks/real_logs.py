@@ -5,7 +5,9 @@ a rig written from the log's documentation only (``examples/rigs/*.yaml``; every
 in the file's comments), and the trajectory is compared with what the log itself says:
 
 - its GNSS: mean/max horizontal distance of the solution (antenna point) to the fixes, and the
-  share of fixes inside 2 sigma per axis (sigma: the solution's and the fix's, combined);
+  share of fixes inside 2 sigma per axis (sigma: the solution's and the fix's, combined); the
+  solution at the fix epochs is the dense output (the IMU integrated between the keyframes, as
+  ``fgnav export --rate`` gives it; ``--linear``: the keyframes interpolated, as before 2026-12-23);
 - its onboard attitude (ArduPilot ``ATT``, PX4 ``vehicle_attitude``, ROS ``Imu.orientation``, the DJI
   flight record's compass heading): median absolute roll/pitch/yaw difference;
 - for the RTKLIB drive (GNSS decimated to 1 Hz, three 20-30 s windows withheld) and the ansfl
@@ -15,8 +17,8 @@ One table per log, one row per method: completes?, alignment source and sigma, a
 position figures, noise scale factors (trajectory header ``noise_scale``). A method that fails is a
 row with its one-line error. Run::
 
-    python benchmarks/real_logs.py [--methods batch,ekf,combined] [--logs ardupilot,px4,husky,rtklib,ansfl]
-        [--markdown out.md] [--no-noise-estimation]
+    python benchmarks/real_logs.py [--methods batch,ekf,combined] [--logs ardupilot,px4,husky,rtklib,walk,ansfl]
+        [--markdown out.md] [--no-noise-estimation] [--linear]
 """
 
 from __future__ import annotations
@@ -190,6 +192,32 @@ def cases(data: Path, tmp: Path, groups: set[str]) -> list[Case]:
                     notes=["hand"],
                 )
             )
+    if "walk" in groups:
+        from realdata import RTKLIB_WALK, rtklib_walk, walk_gnss_split
+
+        add_log(
+            "RTKLIB handheld walk (walk_0827), every fix used",
+            data / RTKLIB_WALK,
+            "rtklib_walk_0827.yaml",
+            "walk",
+        )
+        if (data / RTKLIB_WALK).exists():
+            fl = rtklib_walk(data)
+            g = fl.gnss
+            assert g is not None
+            used, inwin = walk_gnss_split(g)
+            folder = tmp / "rtklib_walk_withheld"
+            write_flight_csv(Flight(imu=fl.imu, gnss=g[used].reset_index(drop=True), meta=fl.meta), folder)
+            out.append(
+                Case(
+                    "RTKLIB handheld walk (walk_0827), three 5 s windows withheld",
+                    folder,
+                    RIGS / "rtklib_walk_0827.yaml",
+                    "walk",
+                    ref_gnss=g[inwin & (g["q"] == 1)].reset_index(drop=True),
+                    used_gnss=False,
+                )
+            )
     if "ansfl" in groups:
         from realdata import ANSFL_SEGMENTS, ansfl_flight, ansfl_timed_rig
 
@@ -250,6 +278,33 @@ def _interp_R(t_ref: np.ndarray, R_ref: np.ndarray, t: np.ndarray) -> tuple[np.n
     return keep, s(t[keep]).as_matrix()
 
 
+LINEAR = False
+"""``--linear``: the solution at the fix epochs by linear interpolation of the keyframes (before
+2026-12-23): through a car's turn or a walker's steps between the 1 s keyframes of an outage
+that is the chord, not the trajectory (``tests/ppk/test_dense_real.py``: 11 cm against 1.3 cm)."""
+
+
+def _dense_at(case: Case, tr: Trajectory, t: np.ndarray) -> tuple[np.ndarray, np.ndarray | None] | None:
+    """Antenna positions and the solution's 1-sigma at ``t`` from the dense output (IMU integrated between keyframes).
+
+    What a user gets with ``fgnav export --rate`` or at event epochs (``docs/export.md``); None if
+    the trajectory cannot be densified (the reason printed).
+    """
+    from fgnav.errors import FgnavError
+    from fgnav.ppk.dense import dense_output
+    from fgnav.ppk.poi import transfer
+
+    try:
+        rig = load_rig(case.rig)
+        d = transfer(dense_output(tr, load_flight(case.flight), rig, times_s=t), np.array(rig.gnss.lever_arm, float))
+    except (FgnavError, ValueError) as err:
+        print(f"  {case.name}: dense output failed ({err}); keyframes interpolated", file=sys.stderr)
+        return None
+    if len(d.t_s) != len(t):
+        return None
+    return d.enu_p, d.sigma_p
+
+
 def score(case: Case, tr: Trajectory) -> dict[str, object]:
     """Attitude and position figures of a trajectory against the log."""
     out: dict[str, object] = {}
@@ -285,14 +340,21 @@ def score(case: Case, tr: Trajectory) -> dict[str, object]:
     keep = (tg >= tr.t_s[0]) & (tg <= tr.t_s[-1])
     tg = tg[keep]
     zg = geodetic2enu(g["lat"].to_numpy()[keep], g["lon"].to_numpy()[keep], g["h"].to_numpy()[keep], tr.origin)
-    p = np.column_stack([np.interp(tg, tr.t_s, tr.enu_p[:, k]) for k in range(3)])
-    idx = np.clip(np.searchsorted(tr.t_s, tg), 0, len(tr.t_s) - 1)
-    p = p + tr.enu_R_body[idx] @ lever
+    at = None if LINEAR else _dense_at(case, tr, tg)
+    if at is None:  # the keyframes linearly interpolated (--linear, or no dense output)
+        p = np.column_stack([np.interp(tg, tr.t_s, tr.enu_p[:, k]) for k in range(3)])
+        idx = np.clip(np.searchsorted(tr.t_s, tg), 0, len(tr.t_s) - 1)
+        p = p + tr.enu_R_body[idx] @ lever
+        s_at = None
+        if tr.sigma_p is not None:
+            s_at = np.column_stack([np.interp(tg, tr.t_s, tr.sigma_p[:, k]) for k in range(3)])
+    else:
+        p, s_at = at
     e = p - zg
     eh = np.hypot(e[:, 0], e[:, 1])
     out["pos"] = (float(eh.mean()), float(eh.max()))
-    if tr.sigma_p is not None:
-        s_tr = np.column_stack([np.interp(tg, tr.t_s, tr.sigma_p[:, k]) for k in range(3)])
+    if s_at is not None:
+        s_tr = s_at
         if case.used_gnss and {"std_e", "std_n", "std_u"} <= set(g.columns):
             s_fix = g[["std_e", "std_n", "std_u"]].to_numpy(float)[keep]
             s = np.sqrt(s_tr**2 + np.nan_to_num(s_fix, nan=0.0) ** 2)
@@ -400,10 +462,15 @@ def main() -> None:
     """Run the cases and print the tables."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--methods", default="batch,ekf,combined")
-    ap.add_argument("--logs", default="ardupilot,px4,husky,rtklib,ansfl")
+    ap.add_argument("--logs", default="ardupilot,px4,husky,rtklib,walk,ansfl")
     ap.add_argument("--markdown", type=Path, default=None)
     ap.add_argument("--no-noise-estimation", action="store_true", help="pass --no-noise-estimation to fgnav solve")
+    ap.add_argument(
+        "--linear", action="store_true", help="the solution at the fix epochs by linear interpolation of the keyframes"
+    )
     args = ap.parse_args()
+    global LINEAR
+    LINEAR = args.linear
     extra = ["--no-noise-estimation"] if args.no_noise_estimation else []
     data = data_dir()
     text = [f"Real logs through `fgnav solve` (data: {data}; methods {args.methods})\n"]

@@ -60,6 +60,31 @@ def rtklib_drive(data: Path) -> Flight:
     return read_log(d / "imu_1934.csv", extra=[d / "gnss_1934_sf.pos"])
 
 
+RTKLIB_WALK = Path("rtklibexplorer_GNSS_IMU") / "walk_0827"
+WALK_WINDOWS = ((30.0, 5.0), (50.0, 5.0), (70.0, 5.0))
+"""GNSS outages simulated on the handheld walk: (start after the first fix, length) [s]. After 85 s
+the walk has float solutions only: the windows lie where every withheld epoch is RTK-fixed."""
+
+
+def rtklib_walk(data: Path) -> Flight:
+    """The handheld walk as imported (IMU from the ``.csv`` with its ``.tag``, GNSS from the ``.pos``)."""
+    from fgnav.io import read_log
+
+    d = Path(data) / RTKLIB_WALK
+    return read_log(d / "imu_1730.csv", extra=[d / "gnss_1730_sf.pos"])
+
+
+def walk_gnss_split(
+    gnss: pd.DataFrame, windows: tuple[tuple[float, float], ...] = WALK_WINDOWS
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(used, withheld)`` row masks of the walk: every fix outside the windows (4 Hz), every fix inside."""
+    t = gnss["t"].to_numpy()
+    inside = np.zeros(len(t), bool)
+    for start, length in windows:
+        inside |= (t - t[0] >= start) & (t - t[0] < start + length)
+    return ~inside, inside
+
+
 def rtklib_gnss_split(
     gnss: pd.DataFrame, windows: tuple[tuple[float, float], ...] = RTKLIB_WINDOWS
 ) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,63 @@
+"""End to end on real data: the rtklibexplorer handheld walk (167 Hz MEMS IMU, 4 Hz RTK, 134 s).
+
+The rig is written from the author's published configuration only
+(``examples/rigs/rtklib_walk_0827.yaml``). Three 5 s windows of GNSS are withheld and the
+solution is scored at the withheld RTK-fixed epochs with the dense output, as a user would get it
+at those epochs (``fgnav export --rate``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+from realdata import WALK_WINDOWS, rtklib_walk, walk_gnss_split
+
+from fgnav import ppk
+from fgnav.frames import geodetic2enu
+from fgnav.io.flight import Flight
+from fgnav.ppk.dense import dense_output
+from fgnav.ppk.poi import transfer
+from fgnav.rig import load_rig
+
+RIG = Path(__file__).resolve().parents[2] / "examples" / "rigs" / "rtklib_walk_0827.yaml"
+
+
+@pytest.fixture(scope="module")
+def walk(shared_data: Path):  # type: ignore[no-untyped-def]
+    return rtklib_walk(shared_data)
+
+
+def test_withheld_windows_by_the_default_method(walk) -> None:  # type: ignore[no-untyped-def]
+    g = walk.gnss
+    used, inwin = walk_gnss_split(g)
+    flight = Flight(imu=walk.imu, gnss=g[used].reset_index(drop=True), meta=walk.meta)
+    rig = load_rig(RIG)
+    sol = ppk.solve(flight, rig)
+    tr = sol.trajectory
+    # the passes agree almost everywhere with the documented rig (measured: 8 of 533 keyframes)
+    assert sol.diagnostics["separation_flagged"] < 0.05 * len(tr.t_s)
+    ref = g[inwin & (g["q"] == 1)]
+    t = ref["t"].to_numpy()
+    enu = geodetic2enu(ref["lat"].to_numpy(), ref["lon"].to_numpy(), ref["h"].to_numpy(), tr.origin)
+    ant = transfer(dense_output(tr, flight, rig, times_s=t), np.array(rig.gnss.lever_arm))
+    eh = np.hypot(*(ant.enu_p - enu)[:, :2].T)
+    for a, length in WALK_WINDOWS:
+        m = (t - g["t"].iloc[0] >= a) & (t - g["t"].iloc[0] < a + length)
+        assert m.sum() >= 10
+        # measured: 5 cm mean, 9 cm max over the three windows; a wrong mounting or a broken
+        # dense output gives decimetres to metres
+        assert eh[m].mean() < 0.10 and eh[m].max() < 0.20, (a, eh[m].mean(), eh[m].max())
+
+
+def test_a_wrong_gyro_bias_prior_is_flagged_not_hidden(walk) -> None:  # type: ignore[no-untyped-def]
+    """The template's residual gyro bias sigma (10 deg/h) for this MEMS logger: the passes disagree
+    beyond their sigmas over a quarter of the walk and the fused output says so (measured: 142 of
+    533 keyframes flagged, against 8 with the published-order 720 deg/h)."""
+    rig = load_rig(RIG)
+    tight = dataclasses.replace(rig, imu=dataclasses.replace(rig.imu, gyro_bias_sigma=np.radians(10.0) / 3600.0))
+    sol = ppk.solve(walk, tight)
+    assert sol.diagnostics["separation_flagged"] > 0.15 * len(sol.trajectory.t_s)
+    assert sol.diagnostics["separation_spans"]
