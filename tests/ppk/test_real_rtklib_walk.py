@@ -39,6 +39,10 @@ def test_withheld_windows_by_the_default_method(walk) -> None:  # type: ignore[n
     tr = sol.trajectory
     # the passes agree almost everywhere with the documented rig (measured: 8 of 533 keyframes)
     assert sol.diagnostics["separation_flagged"] < 0.05 * len(tr.t_s)
+    # the gyro group has redundancy (24) but a variance estimate that is not positive: the note
+    # says so instead of a bare "not estimable (redundancy 24.0)"
+    gyro = [n for n in tr.meta["notes"].split("; ") if n.startswith("noise scale: gyro not estimable")]
+    assert gyro and "not positive" in gyro[0], gyro
     ref = g[inwin & (g["q"] == 1)]
     t = ref["t"].to_numpy()
     enu = geodetic2enu(ref["lat"].to_numpy(), ref["lon"].to_numpy(), ref["h"].to_numpy(), tr.origin)

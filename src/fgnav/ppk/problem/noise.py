@@ -594,7 +594,13 @@ def estimate_noise_scale(
             nrows[g] = int(pb.rows.node_gnss.size) if g.startswith("gnss") else 0
             if not good:
                 if it == 1:
-                    notes.append(f"noise scale: {g} not estimable (redundancy {r:.1f}); kept 1")
+                    why = (
+                        f"redundancy {r:.1f}"
+                        if r < min_redundancy
+                        else f"redundancy {r:.1f}, but its variance estimate is not positive: the other "
+                        "groups explain its residuals"
+                    )
+                    notes.append(f"noise scale: {g} not estimable ({why}); kept 1")
                 continue
             f = min(max(math.sqrt(th), 0.1), 10.0)  # one step at most x10
             new = min(max(factors[g] * f, MIN_FACTOR), MAX_FACTOR)
