@@ -303,6 +303,8 @@ def run_scenario(sc: Scenario, seed: int, methods: Sequence[str] = ("combined", 
                 flag |= ex["sep_flag"] > 0
             if "imu_gap" in ex:
                 flag |= ex["imu_gap"] > 0
+            if "gnss_err_flag" in ex:
+                flag |= ex["gnss_err_flag"] > 0
             flagged = float(flag[w].mean()) if w.any() else float("nan")
         trr, frr = _rejections(sim, sol, method)
         rows.append(

@@ -175,6 +175,14 @@ def solve_batch(flight: Flight | FlightStreams, rig: Rig, options: BatchOptions 
         for w in warns:
             logger.warning("batch: %s", w)
         calib_text = header_text(est)
+    gq = None
+    if pb.rows.gauss_markov is not None:
+        from fgnav.ppk.gnss_error import gnss_error_qc
+
+        gm = pb.rows.gauss_markov
+        G = np.array([vals.atVector(int(k)) for k in gm.g_keys])
+        gq = gnss_error_qc(K, pb.rows.node_gnss, gm.t_s, G, gm.sigma)
+        diag["gnss_error_flagged"] = gq.flagged
     timings["total"] = time.perf_counter() - t0
     traj = Trajectory(
         t_s=pb.t_nodes,
@@ -185,7 +193,10 @@ def solve_batch(flight: Flight | FlightStreams, rig: Rig, options: BatchOptions 
         sigma_p=sp,
         sigma_v=sv,
         sigma_att=sa,
-        extra={k: bias[:, i] for i, k in enumerate(("bax", "bay", "baz", "bgx", "bgy", "bgz"))},
+        extra={
+            **{k: bias[:, i] for i, k in enumerate(("bax", "bay", "baz", "bgx", "bgy", "bgz"))},
+            **(gq.columns if gq is not None else {}),
+        },
         meta={
             "method": Method.BATCH.value,
             "options": _opts_text(opts),
@@ -193,6 +204,7 @@ def solve_batch(flight: Flight | FlightStreams, rig: Rig, options: BatchOptions 
                 pb.meas.notes
                 + pb.align.notes
                 + tuple(_held_notes(diag.get("marginals_regularized")))
+                + ((n,) if gq is not None and (n := gq.note()) is not None else ())
                 + (
                     ()
                     if result.converged

@@ -209,6 +209,9 @@ class PassResult:
         gnss_t_s: (M,) GNSS epochs of the flight [s].
         aiding_t_s: (L,) epochs of every position aiding (GNSS and stations) [s].
         timings: wall time per stage [s].
+        gnss_error: (K, 3) fixed-lag GNSS Gauss-Markov error state of each keyframe's own GNSS
+            epoch [m] (NaN without one), or None when the rig has no correlated GNSS error.
+        gnss_error_sigma: (3,) its stationary 1-sigma [m], or None.
         diagnostics: counts.
         notes: provenance notes.
     """
@@ -227,6 +230,8 @@ class PassResult:
     gnss_t_s: FloatArray
     aiding_t_s: FloatArray
     timings: Mapping[str, float] = field(default_factory=dict)
+    gnss_error: FloatArray | None = None
+    gnss_error_sigma: FloatArray | None = None
     diagnostics: Mapping[str, Any] = field(default_factory=dict)
     notes: tuple[str, ...] = ()
 
@@ -757,15 +762,41 @@ def fuse_passes(fw: PassResult, bw: PassResult, opts: FusionOptions | None = Non
     extra["aiding_rejected_fwd"] = fw.aiding_rejected.astype(float)
     extra["aiding_used_bwd"] = bw.aiding_used.astype(float)
     extra["aiding_rejected_bwd"] = bw.aiding_rejected.astype(float)
+    gq = _gnss_error_qc(fw, bw)
+    notes = fw.notes + bw.notes
+    if gq is not None:
+        extra.update(gq.columns)
+        note = gq.note()
+        notes = notes + ((note,) if note else ())
     meta = {
         "method": "combined",
         "options": options,
         "fusion": f"weighting={o.weighting.value}, decay_time_s={o.decay_time_s}, decay_power={o.decay_power}, "
         f"max_gap_s={o.max_gap_s}, correlation_scale={o.correlation_scale}, separation_sigma={o.separation_sigma}",
-        "notes": "; ".join(dict.fromkeys(fw.notes + bw.notes)),
+        "notes": "; ".join(dict.fromkeys(notes)),
         "separation_spans": "\n".join(s.text() for s in found),
     }
     return _trajectory(t, states, cov, fw.origin, extra, meta)
+
+
+def _gnss_error_qc(fw: PassResult, bw: PassResult) -> Any:
+    """:func:`fgnav.ppk.gnss_error.gnss_error_qc` of the passes' fixed-lag GNSS error states (their mean).
+
+    None when the rig has no correlated GNSS error (no error states).
+    """
+    from fgnav.ppk.gnss_error import gnss_error_qc
+
+    if fw.gnss_error is None or bw.gnss_error is None or fw.gnss_error_sigma is None:
+        return None
+    G = np.stack([fw.gnss_error, bw.gnss_error])
+    ok = np.asarray(np.isfinite(G).all(axis=2))
+    n = np.asarray(ok.sum(axis=0))
+    has = n > 0
+    if not has.any():
+        return None
+    mean = np.where(ok[..., None], G, 0.0).sum(axis=0)[has] / n[has][:, None]
+    nodes = np.flatnonzero(has)
+    return gnss_error_qc(len(fw.t_s), nodes, fw.t_s[nodes], mean, fw.gnss_error_sigma)
 
 
 def _fuse_weighted(f: PassEstimate, b: PassEstimate, w_f: FloatArray, rho: FloatArray) -> PassEstimate:

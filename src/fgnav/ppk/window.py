@@ -268,7 +268,7 @@ def run_pass(
         graph, blocks = _factors(pb, chain, lo, hi, a, b, priors, state)
         if lagged_covariance and n_out:
             covariance_fallbacks += rec.lagged_covariance(graph, blocks, values, leaving)
-        rec.record_lagged(values, leaving, pb.qc_counts(leaving, state), step.consistent)
+        rec.record_lagged(values, leaving, pb.qc_counts(leaving, state), step.consistent, chain.keys_at)
         if n_out:
             rec.gnss_nis[int(leaving.min()) : int(leaving.max()) + 1] = _gnss_nis(
                 pb, values, int(leaving.min()), int(leaving.max())
@@ -675,10 +675,17 @@ class _Recorder:
         self.seen = np.full(K, np.nan)
         self.consistent = np.ones(K, bool)
         self.gnss_nis = np.full(K, np.nan)
+        # fixed-lag GNSS error state of each keyframe's own GNSS epoch (the QC of fgnav.ppk.gnss_error)
+        self.g_lagged = None if self.g_sigma is None else np.full((K, 3), np.nan)
         self.pending: list[_Pending] = []
 
     def record_lagged(
-        self, values: gtsam.Values, nodes: np.ndarray, qc: tuple[np.ndarray, np.ndarray], consistent: bool
+        self,
+        values: gtsam.Values,
+        nodes: np.ndarray,
+        qc: tuple[np.ndarray, np.ndarray],
+        consistent: bool,
+        g_keys_at: Any = None,
     ) -> None:
         L = self.arrays["lagged"]
         for i in (int(x) for x in nodes):
@@ -687,6 +694,10 @@ class _Recorder:
             L["p"][i] = pose.translation()
             L["v"][i] = values.atVector(V(i))
             L["bias"][i] = values.atConstantBias(B(i)).vector()
+            if self.g_lagged is not None and g_keys_at is not None:
+                ks = g_keys_at(i)
+                if len(ks) == 1 and values.exists(ks[0]):
+                    self.g_lagged[i] = values.atVector(ks[0])
         self.used[nodes], self.rejected[nodes] = qc
         self.consistent[nodes] = consistent
 
@@ -820,6 +831,8 @@ class _Recorder:
             seen_t_s=self.seen,
             consistent=self.consistent,
             gnss_nis=self.gnss_nis,
+            gnss_error=self.g_lagged,
+            gnss_error_sigma=self.g_sigma,
             **kw,
         )
 
@@ -941,6 +954,8 @@ def solve_window(
         "separation_spans": [s for s in spans_text.split("\n") if s],
         "separation_flagged": int(np.sum(traj.extra["sep_flag"] > 0)),
     }
+    if "gnss_err_flag" in traj.extra:
+        diag["gnss_error_flagged"] = int(np.sum(traj.extra["gnss_err_flag"] > 0))
     return Solution(trajectory=traj, method=m, timings_s=timings, diagnostics=diag)
 
 
