@@ -23,14 +23,16 @@ def test_states_beyond_their_prior_are_flagged_in_spans() -> None:
     G[3:6, 0] = [3.5, 5.0, 3.1]  # beyond 3 sigma on E
     G[8, 2] = 5.9  # 2.95 sigma on U: inside
     node = np.arange(0, 20, 2)  # every other keyframe holds a GNSS epoch
-    q = gnss_error_qc(20, node, t, G, sigma)
-    assert q.flagged == 3
-    np.testing.assert_array_equal(np.flatnonzero(q.columns["gnss_err_flag"]), [6, 8, 10])
+    tk = np.arange(20) * 0.5  # keyframe epochs: the GNSS epochs and one between each pair
+    q = gnss_error_qc(tk, node, t, G, sigma)
+    # the keyframes of the flagged fixes (6, 8, 10) and those between them (7, 9)
+    assert q.flagged == 5
+    np.testing.assert_array_equal(np.flatnonzero(q.columns["gnss_err_flag"]), [6, 7, 8, 9, 10])
     assert np.isnan(q.columns["gnss_err_e"][1]) and q.columns["gnss_err_e"][8] == 5.0
     assert q.spans == [(3.0, 5.0, 3, 5.0, 5.0)]
     note = q.note()
     assert note is not None and ";" not in note and f"beyond {FLAG_SIGMAS:g} sigma" in note
-    assert gnss_error_qc(20, node, t, np.zeros((10, 3)), sigma).note() is None
+    assert gnss_error_qc(tk, node, t, np.zeros((10, 3)), sigma).note() is None
 
 
 @pytest.fixture(scope="module")
@@ -48,9 +50,11 @@ def test_an_absorbed_gnss_jump_is_flagged(jumped, method: str) -> None:  # type:
     jump = (tr.t_s >= 100.0) & (tr.t_s < 120.0)
     near = (tr.t_s >= 98.5) & (tr.t_s <= 121.5)  # the smoothed state leans into the jump's edges
     gnss_kf = np.isfinite(np.asarray(tr.extra["gnss_err_e"]))
-    # measured: 17 of the 20 jumped epochs on this flight (the state eases off in the jump's last
-    # seconds; 20 of 20 on the 300 s flight), none elsewhere
+    # measured: 17 of the 20 jumped GNSS epochs on this flight (the state eases off in the jump's
+    # last seconds; 20 of 20 on the 300 s flight), none elsewhere; the station keyframes between
+    # flagged fixes are flagged with them
     assert flag[jump & gnss_kf].mean() >= 0.8
+    assert flag[jump].mean() >= 0.75
     assert not flag[~near].any()
     assert sol.diagnostics["gnss_error_flagged"] == int(flag.sum())
     assert "correlated-error state is beyond" in tr.meta["notes"]

@@ -181,7 +181,7 @@ def solve_batch(flight: Flight | FlightStreams, rig: Rig, options: BatchOptions 
 
         gm = pb.rows.gauss_markov
         G = np.array([vals.atVector(int(k)) for k in gm.g_keys])
-        gq = gnss_error_qc(K, pb.rows.node_gnss, gm.t_s, G, gm.sigma)
+        gq = gnss_error_qc(pb.t_nodes, pb.rows.node_gnss, gm.t_s, G, gm.sigma)
         diag["gnss_error_flagged"] = gq.flagged
     timings["total"] = time.perf_counter() - t0
     traj = Trajectory(

@@ -796,7 +796,7 @@ def _gnss_error_qc(fw: PassResult, bw: PassResult) -> Any:
         return None
     mean = np.where(ok[..., None], G, 0.0).sum(axis=0)[has] / n[has][:, None]
     nodes = np.flatnonzero(has)
-    return gnss_error_qc(len(fw.t_s), nodes, fw.t_s[nodes], mean, fw.gnss_error_sigma)
+    return gnss_error_qc(fw.t_s, nodes, fw.t_s[nodes], mean, fw.gnss_error_sigma)
 
 
 def _fuse_weighted(f: PassEstimate, b: PassEstimate, w_f: FloatArray, rho: FloatArray) -> PassEstimate:

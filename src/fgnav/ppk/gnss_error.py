@@ -63,12 +63,15 @@ class GnssErrorQC:
 
 
 def gnss_error_qc(
-    n_nodes: int, node_gnss: np.ndarray, t_gnss: FloatArray, G: FloatArray, sigma: FloatArray
+    t_nodes: FloatArray, node_gnss: np.ndarray, t_gnss: FloatArray, G: FloatArray, sigma: FloatArray
 ) -> GnssErrorQC:
     """The QC of the error states ``G`` (M, 3) of the GNSS epochs ``t_gnss`` held by the keyframes ``node_gnss``.
 
+    Every keyframe from the first to the last GNSS epoch of a flagged run is flagged (the station
+    epochs between the fixes too).
+
     Args:
-        n_nodes: number of keyframes.
+        t_nodes: (K,) keyframe epochs [s].
         node_gnss: (M,) keyframe of each GNSS epoch.
         t_gnss: (M,) epochs [s].
         G: (M, 3) estimated error states [m].
@@ -77,12 +80,13 @@ def gnss_error_qc(
     G = np.asarray(G, float).reshape(-1, 3)
     z = np.abs(G) / np.maximum(np.asarray(sigma, float), 1e-12)[None, :]
     bad = z.max(axis=1) > FLAG_SIGMAS
+    t_nodes = np.asarray(t_nodes, float)
+    n_nodes = len(t_nodes)
     cols = {f"gnss_err_{c}": np.full(n_nodes, np.nan) for c in "enu"}
     for i, c in enumerate("enu"):
         cols[f"gnss_err_{c}"][node_gnss] = G[:, i]
     flag = np.zeros(n_nodes)
     flag[node_gnss[bad]] = 1.0
-    cols["gnss_err_flag"] = flag
     spans = [
         (
             float(t_gnss[a]),
@@ -93,6 +97,9 @@ def gnss_error_qc(
         )
         for a, b in true_runs(bad)
     ]
+    for t0, t1, *_ in spans:
+        flag[(t_nodes >= t0) & (t_nodes <= t1)] = 1.0
+    cols["gnss_err_flag"] = flag
     out = GnssErrorQC(columns=cols, spans=spans)
     if spans:
         logger.warning("%s", out.note())
