@@ -60,3 +60,19 @@ def test_an_absorbed_gnss_jump_is_flagged(jumped, method: str) -> None:  # type:
     assert "correlated-error state is beyond" in tr.meta["notes"]
     g = np.asarray(tr.extra["gnss_err_e"]), np.asarray(tr.extra["gnss_err_n"])
     assert np.nanmax(np.hypot(*g)[jump]) > 5.0  # the states did take the jump
+
+
+def test_the_report_names_the_flagged_span(jumped) -> None:  # type: ignore[no-untyped-def]
+    from fgnav.report.analysis import analyze
+
+    tr = ppk.solve(jumped.flight, jumped.rig, method="batch").trajectory
+    a = analyze(tr)
+    ge = a.summary["gnss_error"]
+    assert ge["flagged_epochs"] >= 16 and 98.0 <= ge["longest"][0] <= 101.0 and ge["max_m"] > 5.0
+    rule = [r for r in a.verdict.reasons if r.rule == "gnss_error"]
+    assert rule and rule[0].level.value == "check", a.verdict.reasons
+    # a clean rig section (no correlated error): the rule is not evaluated, not passed
+    tr.extra.pop("gnss_err_flag")
+    b = analyze(tr)
+    assert b.summary["gnss_error"] is None
+    assert any(r == "gnss_error" for r, _ in b.verdict.not_evaluated), b.verdict.not_evaluated

@@ -326,6 +326,26 @@ def _factor_total(residuals: dict[str, Any] | None, aiding: dict[str, FloatArray
     return n
 
 
+def _gnss_error_summary(traj: Trajectory) -> dict[str, Any] | None:
+    """The ``gnss_err_flag`` column (``fgnav.ppk.gnss_error``) summarized; None without it."""
+    ex = traj.extra or {}
+    if "gnss_err_flag" not in ex:
+        return None
+    flag = np.asarray(ex["gnss_err_flag"], float) > 0
+    g = np.column_stack([np.asarray(ex.get(f"gnss_err_{c}", np.full(len(flag), np.nan)), float) for c in "en"])
+    has = np.isfinite(g).all(axis=1)
+    spans = [(float(traj.t_s[a]), float(traj.t_s[b - 1])) for a, b in true_runs(flag)]
+    longest = max(spans, key=lambda s: s[1] - s[0]) if spans else None
+    norm = np.hypot(g[:, 0], g[:, 1])
+    return {
+        "flagged_epochs": int((flag & has).sum()),
+        "spans": [list(s) for s in spans],
+        "longest_s": float(longest[1] - longest[0]) if longest else 0.0,
+        "longest": list(longest) if longest else None,
+        "max_m": float(norm[flag & has].max()) if (flag & has).any() else 0.0,
+    }
+
+
 def analyze(
     traj: Trajectory,
     *,
@@ -483,6 +503,7 @@ def analyze(
         },
         "sigma": _sigma_summary(traj, o),
         "separation": sep_summary,
+        "gnss_error": _gnss_error_summary(traj),
         "aiding": {
             "source": aiding_source,
             "sensors": sensors,

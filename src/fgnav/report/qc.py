@@ -92,6 +92,9 @@ class QcOptions:
         residual_rms_fail: likewise, fail.
         time_offset_sigmas: a post-fit time offset beyond this many sigmas needs a check.
         time_offset_min_s: and at least this large [s].
+        gnss_error_check_epochs: GNSS epochs whose correlated-error state is beyond 3 sigma of its
+            prior (``gnss_err_flag``) above which the flight needs a check.
+        gnss_error_fail_s: longest such span above which it fails [s].
         inside_2sigma_check: with a truth, share of position axis-epochs inside 2 sigma below
             which to check.
         inside_2sigma_fail: likewise, fail.
@@ -121,6 +124,8 @@ class QcOptions:
     residual_rms_fail: float = 5.0
     time_offset_sigmas: float = 5.0
     time_offset_min_s: float = 0.01
+    gnss_error_check_epochs: float = 0.0
+    gnss_error_fail_s: float = 120.0
     inside_2sigma_check: float = 0.8
     inside_2sigma_fail: float = 0.5
     gnss_outlier_sigma: float = 4.0
@@ -300,6 +305,21 @@ def judge(summary: Mapping[str, Any], options: QcOptions | None = None) -> QcVer
         )
     else:
         missing.append(("separation", "not a combined solution (no sep_* columns)"))
+    ge = summary.get("gnss_error")
+    if ge:
+        n = float(ge["flagged_epochs"])
+        longest = float(ge["longest_s"])
+        text = (
+            f"GNSS correlated-error state beyond 3 sigma of its prior at {n:.0f} epoch(s), longest "
+            f"{longest:.1f} s ({_span(ge.get('longest'))}, up to {ge.get('max_m', 0.0):.2f} m): a jump or "
+            "multipath the solver explained as receiver error"
+        )
+        if longest > o.gnss_error_fail_s:
+            reasons.append(Reason("gnss_error", Verdict.FAIL, text, longest, o.gnss_error_fail_s))
+        elif n > o.gnss_error_check_epochs:
+            reasons.append(Reason("gnss_error", Verdict.CHECK, text, n, o.gnss_error_check_epochs))
+    else:
+        missing.append(("gnss_error", "no GNSS error states (the rig declares no correlated GNSS error)"))
     out = summary.get("outages") or {}
     if out.get("longest_unaided_s") is not None:
         span = float(out["longest_unaided_s"])
