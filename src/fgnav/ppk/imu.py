@@ -330,6 +330,7 @@ def _gap_sigmas(
     floor_a = rig.imu.accelerometer_noise_density / math.sqrt(nominal * block)
     floor_w = rig.imu.gyroscope_noise_density / math.sqrt(nominal * block)
     dt = np.diff(t, prepend=t[0] - nominal)
+    both = np.hstack([acc, gyr])
     for k in np.flatnonzero(gap):
         if k == 0:
             continue
@@ -340,14 +341,16 @@ def _gap_sigmas(
             np.arange(np.searchsorted(t, t[k - 1] - reach), k),
             np.arange(k, np.searchsorted(t, t[k] + reach, side="right")),
         )
+        # one pass over both sensors: the stretches and their blocks are the same
+        parts = [_bridge_errors(t, dt, both, gap, idx, D, block) for idx in sides if len(idx)]
+        err = np.concatenate(parts) if parts else np.zeros((0, 6))
+        if len(err) >= GAP_MIN_WINDOWS:
+            ms = np.mean(err**2, axis=0) / D**2
+            sa[k], sw[k] = np.sqrt(ms[:3] + floor_a**2), np.sqrt(ms[3:] + floor_w**2)
+            continue
+        near = np.concatenate(sides)
         for out, x, floor in ((sa, acc, floor_a), (sw, gyr, floor_w)):
-            e = [_bridge_errors(t, dt, x, gap, idx, D, block) for idx in sides if len(idx)]
-            err = np.concatenate(e) if e else np.zeros((0, 3))
-            if len(err) >= GAP_MIN_WINDOWS:
-                out[k] = np.sqrt(np.mean(err**2, axis=0) / D**2 + floor**2)
-                continue
             # too little intact data around the gap: the spread of the motion next to it
-            near = np.concatenate(sides) if sides[0].size or sides[1].size else np.zeros(0, int)
             xs = x[near]
             nb = len(xs) // block
             means = xs[: nb * block].reshape(nb, block, 3).mean(axis=1) if nb > 1 else xs
@@ -358,24 +361,25 @@ def _gap_sigmas(
 
 
 def _bridge_errors(
-    t: FloatArray, dt: FloatArray, x: Array3, gap: np.ndarray, idx: np.ndarray, length_s: float, block: int
-) -> Array3:
+    t: FloatArray, dt: FloatArray, x: FloatArray, gap: np.ndarray, idx: np.ndarray, length_s: float, block: int
+) -> FloatArray:
     """Errors of the gap bridge on intact stretches of the record (module docstring).
 
     Every stretch ``(t[i0], t[i1]]`` of about ``length_s`` among the contiguous samples ``idx``
     whose ``block`` samples on either side are intact too is bridged as :func:`_bridge` would:
     linearly between the mean of the block ending at ``i0`` and that of the block starting at
     ``i1``. Returns the integrated samples minus the integrated bridge, one row per stretch (at
-    most 400, evenly spread).
+    most 400, evenly spread), one column per column of ``x``.
     """
     lo, hi = int(idx[0]), int(idx[-1])
     if hi - lo < 2 * block + 1:
-        return np.zeros((0, 3))
+        return np.zeros((0, x.shape[1]))
     seg = slice(lo, hi + 1)
     ts, xs, bad = t[seg], x[seg], gap[seg].copy()
     bad[0] = False  # the first sample's interval lies before the stretch
-    F = np.vstack([np.zeros((1, 3)), np.cumsum(xs * dt[seg][:, None], axis=0)])  # F[j]: integral up to ts[j-1]
-    C = np.vstack([np.zeros((1, 3)), np.cumsum(xs, axis=0)])
+    z = np.zeros((1, x.shape[1]))
+    F = np.vstack([z, np.cumsum(xs * dt[seg][:, None], axis=0)])  # F[j]: integral up to ts[j-1]
+    C = np.vstack([z, np.cumsum(xs, axis=0)])
     nbad = np.r_[0, np.cumsum(bad)]
     i0 = np.arange(block - 1, len(ts))
     i1 = np.searchsorted(ts, ts[i0] + length_s)
@@ -389,7 +393,7 @@ def _bridge_errors(
     a0 = (C[i0 + 1] - C[i0 + 1 - block]) / block
     a1 = (C[i1 + block] - C[i1]) / block
     span = (ts[i1] - ts[i0])[:, None]
-    err: Array3 = (F[i1 + 1] - F[i0 + 1]) - span * 0.5 * (a0 + a1)
+    err: FloatArray = (F[i1 + 1] - F[i0 + 1]) - span * 0.5 * (a0 + a1)
     return err
 
 
