@@ -29,7 +29,7 @@ from fgnav.errors import SolverError
 from fgnav.frames import matrix2rpy
 from fgnav.io.flight import Flight
 from fgnav.io.trajectory import Trajectory
-from fgnav.ppk.factors.blocks import nav_states
+from fgnav.ppk.factors.blocks import nav_states, vectors
 from fgnav.ppk.keys import B, V, X, v_keys, x_keys
 from fgnav.ppk.lm import LmStatus, linearize, optimize
 from fgnav.ppk.problem import Problem, ProblemOptions, build_problem, update
@@ -180,8 +180,7 @@ def solve_batch(flight: Flight | FlightStreams, rig: Rig, options: BatchOptions 
         from fgnav.ppk.gnss_error import gnss_error_qc
 
         gm = pb.rows.gauss_markov
-        G = np.array([vals.atVector(int(k)) for k in gm.g_keys])
-        gq = gnss_error_qc(pb.t_nodes, pb.rows.node_gnss, gm.t_s, G, gm.sigma)
+        gq = gnss_error_qc(pb.t_nodes, pb.rows.node_gnss, gm.t_s, vectors(vals, gm.g_keys), gm.sigma)
         diag["gnss_error_flagged"] = gq.flagged
     timings["total"] = time.perf_counter() - t0
     traj = Trajectory(
