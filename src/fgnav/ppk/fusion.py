@@ -52,7 +52,7 @@ import logging
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
@@ -66,6 +66,9 @@ from fgnav.core.state import NavStates
 from fgnav.frames import log_so3, matrix2rpy
 from fgnav.io.trajectory import Trajectory
 from fgnav.ppk.marginalize import pinv_psd
+
+if TYPE_CHECKING:
+    from fgnav.ppk.gnss_error import GnssErrorQC
 
 logger = logging.getLogger(__name__)
 
@@ -779,7 +782,7 @@ def fuse_passes(fw: PassResult, bw: PassResult, opts: FusionOptions | None = Non
     return _trajectory(t, states, cov, fw.origin, extra, meta)
 
 
-def _gnss_error_qc(fw: PassResult, bw: PassResult) -> Any:
+def _gnss_error_qc(fw: PassResult, bw: PassResult) -> GnssErrorQC | None:
     """:func:`fgnav.ppk.gnss_error.gnss_error_qc` of the passes' fixed-lag GNSS error states (their mean).
 
     None when the rig has no correlated GNSS error (no error states).
@@ -789,14 +792,10 @@ def _gnss_error_qc(fw: PassResult, bw: PassResult) -> Any:
     if fw.gnss_error is None or bw.gnss_error is None or fw.gnss_error_sigma is None:
         return None
     G = np.stack([fw.gnss_error, bw.gnss_error])
-    ok = np.asarray(np.isfinite(G).all(axis=2))
-    n = np.asarray(ok.sum(axis=0))
-    has = n > 0
-    if not has.any():
+    nodes = np.flatnonzero(np.isfinite(G[..., 0]).any(axis=0))  # a G state is recorded whole or not at all
+    if not len(nodes):
         return None
-    mean = np.where(ok[..., None], G, 0.0).sum(axis=0)[has] / n[has][:, None]
-    nodes = np.flatnonzero(has)
-    return gnss_error_qc(fw.t_s, nodes, fw.t_s[nodes], mean, fw.gnss_error_sigma)
+    return gnss_error_qc(fw.t_s, nodes, fw.t_s[nodes], np.nanmean(G[:, nodes], axis=0), fw.gnss_error_sigma)
 
 
 def _fuse_weighted(f: PassEstimate, b: PassEstimate, w_f: FloatArray, rho: FloatArray) -> PassEstimate:

@@ -41,7 +41,7 @@ import math
 import multiprocessing as mp
 import pickle
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -685,7 +685,7 @@ class _Recorder:
         nodes: np.ndarray,
         qc: tuple[np.ndarray, np.ndarray],
         consistent: bool,
-        g_keys_at: Any = None,
+        g_keys_at: Callable[[int], list[int]] | None = None,
     ) -> None:
         L = self.arrays["lagged"]
         for i in (int(x) for x in nodes):
