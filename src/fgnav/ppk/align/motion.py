@@ -255,6 +255,7 @@ def choose_window(
         tau = -tau[::-1]
         H = H[::-1]
         seg = seg[::-1]
+    same = seg == seg[0]  # no IMU gap between an epoch and this end (a prefix: seg is monotonic)
     target, limit = opts.motion_target_sigma_deg * DEG, opts.observable_sigma_deg * DEG
     best: tuple[int, int, float] | None = None
     a = 0
@@ -262,7 +263,7 @@ def choose_window(
         cum = np.cumsum(H[a:], axis=0)  # cum[k]: intervals a..a+k, window a..a+k+1
         length = tau[a + 1 :] - tau[a]
         ok = (length >= opts.motion_min_window_s) & (length <= opts.motion_max_window_s)
-        ok &= (seg[a + 1 :] == seg[0]) & (seg[a] == seg[0])  # no gap between the window and this end
+        ok &= same[a + 1 :]
         if ok.any():
             carry = drift_rate * float(tau[a] - tau[0])
             sig = np.hypot(np.where(ok, _yaw_sigma(cum), np.inf), carry)
