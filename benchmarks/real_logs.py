@@ -24,6 +24,7 @@ row with its one-line error. Run::
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import os
 import subprocess
@@ -43,7 +44,7 @@ from fgnav.frames import geodetic2enu, matrix2rpy, wrap_angle  # noqa: E402
 from fgnav.io import load_flight  # noqa: E402
 from fgnav.io.flight import Flight, write_flight_csv  # noqa: E402
 from fgnav.io.trajectory import Trajectory, read_trajectory  # noqa: E402
-from fgnav.rig import load_rig, save_rig  # noqa: E402
+from fgnav.rig import Rig, load_rig, save_rig  # noqa: E402
 
 RIGS = ROOT / "examples" / "rigs"
 DEG = math.pi / 180.0
@@ -111,7 +112,7 @@ def cases(data: Path, tmp: Path, groups: set[str]) -> list[Case]:
         if not path.exists():
             print(f"missing: {path}", file=sys.stderr)
             return
-        fl = load_flight(path)
+        fl = _flight(path)
         out.append(
             Case(
                 name,
@@ -284,7 +285,13 @@ LINEAR = False
 that is the chord, not the trajectory (``tests/ppk/test_dense_real.py``: 11 cm against 1.3 cm)."""
 
 
-def _dense_at(case: Case, tr: Trajectory, t: np.ndarray) -> tuple[np.ndarray, np.ndarray | None] | None:
+@functools.lru_cache(maxsize=None)
+def _flight(path: Path) -> Flight:
+    """A log as imported, once per log (the cases and the dense output of every method read it)."""
+    return load_flight(path)
+
+
+def _dense_at(case: Case, tr: Trajectory, rig: Rig, t: np.ndarray) -> tuple[np.ndarray, np.ndarray | None] | None:
     """Antenna positions and the solution's 1-sigma at ``t`` from the dense output (IMU integrated between keyframes).
 
     What a user gets with ``fgnav export --rate`` or at event epochs (``docs/export.md``); None if
@@ -295,8 +302,7 @@ def _dense_at(case: Case, tr: Trajectory, t: np.ndarray) -> tuple[np.ndarray, np
     from fgnav.ppk.poi import transfer
 
     try:
-        rig = load_rig(case.rig)
-        d = transfer(dense_output(tr, load_flight(case.flight), rig, times_s=t), np.array(rig.gnss.lever_arm, float))
+        d = transfer(dense_output(tr, _flight(Path(case.flight)), rig, times_s=t), np.array(rig.gnss.lever_arm, float))
     except (FgnavError, ValueError) as err:
         print(f"  {case.name}: dense output failed ({err}); keyframes interpolated", file=sys.stderr)
         return None
@@ -340,7 +346,7 @@ def score(case: Case, tr: Trajectory) -> dict[str, object]:
     keep = (tg >= tr.t_s[0]) & (tg <= tr.t_s[-1])
     tg = tg[keep]
     zg = geodetic2enu(g["lat"].to_numpy()[keep], g["lon"].to_numpy()[keep], g["h"].to_numpy()[keep], tr.origin)
-    at = None if LINEAR else _dense_at(case, tr, tg)
+    at = None if LINEAR else _dense_at(case, tr, rig, tg)
     if at is None:  # the keyframes linearly interpolated (--linear, or no dense output)
         p = np.column_stack([np.interp(tg, tr.t_s, tr.enu_p[:, k]) for k in range(3)])
         idx = np.clip(np.searchsorted(tr.t_s, tg), 0, len(tr.t_s) - 1)

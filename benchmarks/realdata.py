@@ -78,11 +78,16 @@ def walk_gnss_split(
     gnss: pd.DataFrame, windows: tuple[tuple[float, float], ...] = WALK_WINDOWS
 ) -> tuple[np.ndarray, np.ndarray]:
     """``(used, withheld)`` row masks of the walk: every fix outside the windows (4 Hz), every fix inside."""
-    t = gnss["t"].to_numpy()
+    inside = in_windows(gnss["t"].to_numpy(), windows)
+    return ~inside, inside
+
+
+def in_windows(t: np.ndarray, windows: tuple[tuple[float, float], ...]) -> np.ndarray:
+    """Epochs inside any ``(start after the first epoch, length)`` window."""
     inside = np.zeros(len(t), bool)
     for start, length in windows:
         inside |= (t - t[0] >= start) & (t - t[0] < start + length)
-    return ~inside, inside
+    return inside
 
 
 def rtklib_gnss_split(
@@ -91,9 +96,7 @@ def rtklib_gnss_split(
     """``(used, withheld)`` row masks: the first fix of each second outside the windows, every fix inside."""
     t = gnss["t"].to_numpy()
     one_hz = np.r_[True, np.diff(np.floor(t)) > 0]
-    inside = np.zeros(len(t), bool)
-    for start, length in windows:
-        inside |= (t - t[0] >= start) & (t - t[0] < start + length)
+    inside = in_windows(t, windows)
     return one_hz & ~inside, inside
 
 
