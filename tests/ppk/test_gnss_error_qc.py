@@ -52,7 +52,7 @@ def test_an_absorbed_gnss_jump_is_flagged(jumped, method: str) -> None:  # type:
     gnss_kf = np.isfinite(np.asarray(tr.extra["gnss_err_e"]))
     # measured: 17 of the 20 jumped GNSS epochs on this flight (the state eases off in the jump's
     # last seconds; 20 of 20 on the 300 s flight), none elsewhere; the station keyframes between
-    # flagged fixes are flagged with them
+    # flagged fixes are flagged with them (measured: 81 % of the jump's keyframes)
     assert flag[jump & gnss_kf].mean() >= 0.8
     assert flag[jump].mean() >= 0.75
     assert not flag[~near].any()
