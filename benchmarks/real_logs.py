@@ -285,7 +285,7 @@ LINEAR = False
 that is the chord, not the trajectory (``tests/ppk/test_dense_real.py``: 11 cm against 1.3 cm)."""
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _flight(path: Path) -> Flight:
     """A log as imported, once per log (the cases and the dense output of every method read it)."""
     return load_flight(path)
