@@ -20,6 +20,7 @@ from fgnav.frames import geodetic2enu
 from fgnav.io.flight import Flight
 from fgnav.ppk.dense import dense_output
 from fgnav.ppk.poi import transfer
+from fgnav.ppk.window_problem import WindowOptions
 from fgnav.rig import load_rig
 
 RIG = Path(__file__).resolve().parents[2] / "examples" / "rigs" / "rtklib_walk_0827.yaml"
@@ -54,6 +55,21 @@ def test_withheld_windows_by_the_default_method(walk) -> None:  # type: ignore[n
         # measured: 5 cm mean, 9 cm max over the three windows; a wrong mounting or a broken
         # dense output gives decimetres to metres
         assert eh[m].mean() < 0.10 and eh[m].max() < 0.20, (a, eh[m].mean(), eh[m].max())
+    # the sigmas in the gaps: scaled by the gap check (simulated 5 s outages on the walk: error/sigma
+    # RMS 1.34, scale 1.43); measured 90 % of the withheld fixes inside 2 sigma per axis, 72 % without
+    gc = sol.diagnostics["gap_check"]
+    assert gc["applied"] and 1.2 < gc["scale"] < 2.0, gc
+    inside = float(np.mean(np.abs(ant.enu_p - enu) <= 2.0 * ant.sigma_p))
+    assert 0.85 < inside < 0.995, inside
+    wo = WindowOptions()
+    off = ppk.solve(
+        flight,
+        rig,
+        options=dataclasses.replace(wo, problem=dataclasses.replace(wo.problem, gap_check=False)),
+    )
+    ant0 = transfer(dense_output(off.trajectory, flight, rig, times_s=t), np.array(rig.gnss.lever_arm))
+    assert np.allclose(ant0.enu_p, ant.enu_p, atol=1e-9)  # the check changes the sigmas only
+    assert float(np.mean(np.abs(ant0.enu_p - enu) <= 2.0 * ant0.sigma_p)) < 0.80
 
 
 def test_a_wrong_gyro_bias_prior_is_flagged_not_hidden(walk) -> None:  # type: ignore[no-untyped-def]

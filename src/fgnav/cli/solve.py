@@ -87,6 +87,12 @@ _DEFAULT = Method.COMBINED
     help="Keep the rig's time offsets even where the post-fit residuals show a sensor clock offset "
     "(default: estimate the offsets and solve again; docs/solvers.md).",
 )
+@click.option(
+    "--no-gap-check",
+    is_flag=True,
+    help="Keep the sigmas in gaps of the position aiding as solved (default: check them by outages "
+    "simulated on the flight and scale their growth where they are too small; docs/solvers.md).",
+)
 def solve(
     flight: Path,
     rig_path: Path,
@@ -102,6 +108,7 @@ def solve(
     noise_span: float,
     nonholonomic: bool | None,
     no_auto_time_offset: bool,
+    no_gap_check: bool,
 ) -> None:
     """Solve FLIGHT (a flight folder or a log file) with the sensor rig."""
     from fgnav import ppk, progress
@@ -129,7 +136,9 @@ def solve(
     with progress.task("load flight"):
         fl = load_flight(flight)
     check_time_base(fmt, TimeBase.from_flight_meta(fl.meta), source=str(flight))  # before the solve
-    options = _options(Method(method), not no_noise_estimation, noise_span or None, not no_auto_time_offset)
+    options = _options(
+        Method(method), not no_noise_estimation, noise_span or None, not no_auto_time_offset, not no_gap_check
+    )
     if Method(method) is Method.COMBINED and fusion != "two-filter":
         from fgnav.ppk.fusion import FusionOptions, Weighting
         from fgnav.ppk.window import WindowOptions
@@ -204,6 +213,9 @@ def solve(
                 if r["fired"]
                 else f"  clock offset {r['sensor']}: not determined by the flight; the rig's kept"
             )
+    gc = sol.diagnostics.get("gap_check")
+    if gc:
+        click.echo(f"  {gc['text']}")
     for w in sol.diagnostics.get("time_offset_warnings", []):
         click.echo(f"  warning: {w}")
     for k, v in diag.items():
@@ -212,26 +224,38 @@ def solve(
             for line in v:
                 click.echo(f"  forward/backward separation: {line}")
             continue
+        if k == "gap_check":
+            continue  # its line is above
         click.echo(f"  {k}: {v}")
     if rep is not None:
         echo_report(rep, as_json=False)
 
 
 def _options(
-    method: Method, noise_estimation: bool, span_s: float | None = 600.0, auto_time_offset: bool = True
+    method: Method,
+    noise_estimation: bool,
+    span_s: float | None = 600.0,
+    auto_time_offset: bool = True,
+    gap_check: bool = True,
 ) -> BatchOptions | EkfOptions | WindowOptions:
-    """The method's default options, with noise estimation and the time-offset check switched as asked."""
+    """The method's default options, with noise estimation, the time-offset and the gap checks switched as asked."""
     from fgnav.ppk.batch import BatchOptions
     from fgnav.ppk.ekf import EkfOptions
     from fgnav.ppk.window_problem import WindowOptions
 
     if method is Method.BATCH:
         return BatchOptions(
-            noise_estimation=noise_estimation, noise_estimation_span_s=span_s, auto_time_offset=auto_time_offset
+            noise_estimation=noise_estimation,
+            noise_estimation_span_s=span_s,
+            auto_time_offset=auto_time_offset,
+            gap_check=gap_check,
         )
     if method is Method.EKF:
         return EkfOptions(
-            noise_estimation=noise_estimation, noise_estimation_span_s=span_s, auto_time_offset=auto_time_offset
+            noise_estimation=noise_estimation,
+            noise_estimation_span_s=span_s,
+            auto_time_offset=auto_time_offset,
+            gap_check=gap_check,
         )
     w = WindowOptions()
     problem = dataclasses.replace(
@@ -239,5 +263,6 @@ def _options(
         noise_estimation=noise_estimation,
         noise_estimation_span_s=span_s,
         auto_time_offset=auto_time_offset,
+        gap_check=gap_check,
     )
     return dataclasses.replace(w, problem=problem)

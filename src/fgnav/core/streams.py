@@ -215,7 +215,7 @@ class FlightStreams:
         return out
 
 
-def _cut(stream: Any, keep: np.ndarray) -> Any:
+def cut_rows(stream: Any, keep: np.ndarray) -> Any:
     """A stream dataclass with the rows of ``keep`` (every per-row array field cut alike)."""
     n = len(keep)
     out = {}
@@ -241,7 +241,7 @@ def head(streams: FlightStreams, duration_s: float) -> FlightStreams:
         return streams
 
     def cut(s: Any) -> Any:
-        return None if s is None else _cut(s, np.asarray(s.stamp_ns) <= end_ns)
+        return None if s is None else cut_rows(s, np.asarray(s.stamp_ns) <= end_ns)
 
     return dataclasses.replace(
         streams,

@@ -63,13 +63,23 @@ def solve(
     streams = flight if isinstance(flight, FlightStreams) else flight.typed()
     try:
         from fgnav.ppk.clock import check_time_offsets
+        from fgnav.ppk.gap_check import check_gap_sigmas
 
         sol = _dispatch(streams, rig, m, options, flight)
+        used = [rig]
 
         def resolve(r: Rig, mm: Method, o: BatchOptions | EkfOptions | WindowOptions | None) -> Solution:
+            used[0] = r  # the last solve is the one returned: its rig has the corrected time offsets
             return _dispatch(streams, r, mm, o, flight)
 
-        return _flag_imu_gaps(check_time_offsets(sol, streams, rig, m, options, resolve), streams, rig)
+        def resolve_on(
+            r: Rig, mm: Method, o: BatchOptions | EkfOptions | WindowOptions | None, s: FlightStreams
+        ) -> Solution:
+            return _dispatch(s, r, mm, o, flight)
+
+        sol = check_time_offsets(sol, streams, rig, m, options, resolve)
+        sol = check_gap_sigmas(sol, streams, used[0], m, options, resolve_on)
+        return _flag_imu_gaps(sol, streams, rig)
     except FgnavError:
         raise
     except (RuntimeError, ArithmeticError, LookupError, ValueError, np.linalg.LinAlgError) as err:

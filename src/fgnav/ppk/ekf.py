@@ -92,6 +92,8 @@ class EkfOptions:
         auto_time_offset: test the post-fit residuals for a sensor clock offset and, where one is
             significant, filter again with the offsets a batch solve estimates
             (:mod:`fgnav.ppk.clock`; :func:`fgnav.ppk.solve` only).
+        gap_check: check the sigmas in the aiding gaps by simulated outages and scale their
+            growth where they are too small (:mod:`fgnav.ppk.gap_check`; :func:`fgnav.ppk.solve` only).
     """
 
     gate_probability: float | None = 0.999
@@ -107,6 +109,7 @@ class EkfOptions:
     noise_estimation_span_s: float | None = 600.0
     nonholonomic: bool | None = None
     auto_time_offset: bool = True
+    gap_check: bool = True
 
     def __post_init__(self) -> None:
         check_factors(self.noise_scale, where="EkfOptions.noise_scale")

@@ -52,6 +52,10 @@ class ProblemOptions:
             post-fit residuals for a clock offset; where one is significant, estimate the time
             offsets and solve again with them (:mod:`fgnav.ppk.clock`). A flight without one
             costs the test only (about 0.1 s) and gives the same result as without the check.
+        gap_check: after the solve (:func:`fgnav.ppk.solve`), check the sigmas in the flight's
+            gaps in the position aiding by outages simulated on the flight and scale their growth
+            where they are too small (:mod:`fgnav.ppk.gap_check`). A flight without gaps costs
+            nothing.
         initial_position_sigma: prior 1-sigma of the first position [m].
         initial_velocity_sigma: prior 1-sigma of the first velocity [m/s].
         second_stage: run the residual-based second stage (:mod:`fgnav.ppk.problem.robust`).
@@ -82,6 +86,7 @@ class ProblemOptions:
     time_drift: bool = False
     time_drift_prior_sigma: float = 1e-3
     auto_time_offset: bool = True
+    gap_check: bool = True
     initial_position_sigma: float = 50.0
     initial_velocity_sigma: float = 2.0
     second_stage: bool = True
