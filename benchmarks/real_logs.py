@@ -27,10 +27,12 @@ import argparse
 import functools
 import math
 import os
+import re
 import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -266,6 +268,7 @@ class Row:
     noise_scale: str = ""
     max_sigma_h: float | None = None
     yaw_course: float | None = None
+    gap_check: str = "-"
 
 
 def _interp_R(t_ref: np.ndarray, R_ref: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -425,6 +428,7 @@ def run(case: Case, method: str, tmp: Path, extra: list[str]) -> Row:
         method,
         True,
         dt,
+        gap_check=_gap_check(notes, tr.meta),
         alignment=al.replace("alignment: ", ""),
         att_med_deg=sc.get("att"),  # type: ignore[arg-type]
         pos_mean_max=sc.get("pos"),  # type: ignore[arg-type]
@@ -433,6 +437,20 @@ def run(case: Case, method: str, tmp: Path, extra: list[str]) -> Row:
         max_sigma_h=sc.get("max_sigma_h"),  # type: ignore[arg-type]
         yaw_course=sc.get("course"),  # type: ignore[arg-type]
     )
+
+
+def _gap_check(notes: str, meta: Mapping[str, object]) -> str:
+    """The gap check's outcome for the table: its scale, kept (with the test's RMS), not run, or - (no gaps)."""
+    line = next((x for x in notes.split("; ") if x.startswith("gap check:")), "")
+    if not line:
+        return "-"
+    if "not run" in line:
+        return "not run"
+    rms = re.search(r"error/sigma RMS ([0-9.]+)", line)
+    r = rms.group(1) if rms else "?"
+    if "sigma growth" in line:
+        return f"x{float(str(meta.get('gap_sigma_scale', 'nan'))):.2f} (RMS {r})"
+    return f"kept (RMS {r})"
 
 
 def table(case: Case, rows: list[Row]) -> str:
@@ -445,12 +463,12 @@ def table(case: Case, rows: list[Row]) -> str:
         f"`{case.flight.name}` with `{case.rig.name}`",
         "",
         f"| method | completes | s | alignment | {att} median deg | horiz. vs {fixes} mean/max m "
-        f"| inside 2 sigma | median sigma_h m | noise scale |",
-        "|---|---|---|---|---|---|---|---|---|",
+        f"| inside 2 sigma | median sigma_h m | noise scale | gap check |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         if not r.ok:
-            lines.append(f"| {r.method} | **no**: {r.error} | {r.seconds:.0f} | | | | | | |")
+            lines.append(f"| {r.method} | **no**: {r.error} | {r.seconds:.0f} | | | | | | | |")
             continue
         a = "-" if r.att_med_deg is None else "/".join("-" if math.isnan(x) else f"{x:.2f}" for x in r.att_med_deg)
         if r.yaw_course is not None:
@@ -459,7 +477,8 @@ def table(case: Case, rows: list[Row]) -> str:
         ins = "-" if r.inside_2s is None else f"{100 * r.inside_2s:.0f} %"
         sh = "-" if r.max_sigma_h is None else f"{r.max_sigma_h:.3f}"
         lines.append(
-            f"| {r.method} | yes | {r.seconds:.0f} | {r.alignment} | {a} | {p} | {ins} | {sh} | {r.noise_scale} |"
+            f"| {r.method} | yes | {r.seconds:.0f} | {r.alignment} | {a} | {p} | {ins} | {sh} | {r.noise_scale} "
+            f"| {r.gap_check} |"
         )
     return "\n".join(lines) + "\n"
 
@@ -471,6 +490,7 @@ def main() -> None:
     ap.add_argument("--logs", default="ardupilot,px4,husky,rtklib,walk,ansfl")
     ap.add_argument("--markdown", type=Path, default=None)
     ap.add_argument("--no-noise-estimation", action="store_true", help="pass --no-noise-estimation to fgnav solve")
+    ap.add_argument("--no-gap-check", action="store_true", help="pass --no-gap-check to fgnav solve")
     ap.add_argument(
         "--linear", action="store_true", help="the solution at the fix epochs by linear interpolation of the keyframes"
     )
@@ -478,6 +498,7 @@ def main() -> None:
     global LINEAR
     LINEAR = args.linear
     extra = ["--no-noise-estimation"] if args.no_noise_estimation else []
+    extra += ["--no-gap-check"] if args.no_gap_check else []
     data = data_dir()
     text = [f"Real logs through `fgnav solve` (data: {data}; methods {args.methods})\n"]
     print(text[0], flush=True)
