@@ -148,3 +148,22 @@ def test_a_flight_without_gaps_is_not_touched() -> None:
     off = ppk.solve(sim.flight, sim.rig, method="batch", options=BatchOptions(gap_check=False))
     assert "gap_check" not in on.diagnostics
     assert np.array_equal(on.trajectory.sigma_p, off.trajectory.sigma_p)
+
+
+def test_a_check_that_fails_keeps_the_solution(gnss_only) -> None:  # type: ignore[no-untyped-def]
+    from fgnav.errors import SolverError
+    from fgnav.ppk.gap_check import check_gap_sigmas
+    from fgnav.ppk.solution import Method
+
+    sim = gnss_only
+    sol = ppk.solve(sim.flight, sim.rig, method="batch", options=BatchOptions(gap_check=False))
+
+    def broken(*_):  # type: ignore[no-untyped-def]
+        raise SolverError("batch: the system is indeterminate near node 3")
+
+    out = check_gap_sigmas(sol, sim.flight.typed(), sim.rig, Method.BATCH, None, broken)
+    assert np.array_equal(out.trajectory.sigma_p, sol.trajectory.sigma_p)
+    assert "gap check: not run (the solve with simulated outages failed: batch: the system is indeterminate" in (
+        out.trajectory.meta["notes"]
+    )
+    assert out.diagnostics["gap_check"]["applied"] is False

@@ -54,7 +54,7 @@ import numpy as np
 
 from fgnav._typing import FloatArray
 from fgnav.core.streams import FlightStreams, head
-from fgnav.errors import SolverError
+from fgnav.errors import FgnavError
 from fgnav.frames import geodetic2enu
 from fgnav.ppk.solution import Method, Solution
 from fgnav.rig import Rig
@@ -404,12 +404,18 @@ def check_gap_sigmas(
     if span is not None:  # the solve of the check ends after its last window's aided margin
         t_first = float(streams.t_s(streams.imu.stamp_ns[:1])[0])
         cut = head(streams, min(span, windows[-1][1] - t_first + 2 * length + 30.0))
-    test, mask = withheld(cut, rig, windows)
     try:
+        test, mask = withheld(cut, rig, windows)
         chk = resolve(rig, m, _check_options(m, options, factors), test)
-    except SolverError as err:
-        return _noted(sol, f"gap check: not run (the solve with simulated outages failed: {err})", None)
-    e, s, sa, sf, iw = _score(chk.trajectory, cut, rig, mask, windows, factors)
+        e, s, sa, sf, iw = _score(chk.trajectory, cut, rig, mask, windows, factors)
+    except (FgnavError, RuntimeError, ArithmeticError, LookupError, ValueError, np.linalg.LinAlgError) as err:
+        # a check that cannot run never costs the user the solution it checks
+        msg = str(err).strip().splitlines()
+        return _noted(
+            sol,
+            f"gap check: not run (the solve with simulated outages failed: {msg[0] if msg else type(err).__name__})",
+            None,
+        )
     # only where the gap's growth is most of the variance: elsewhere (a fix's own sigma or the
     # edges' dominate, a float fix) the error says nothing about the growth. The selection is on
     # sigmas alone, not on the errors, so it does not bias the test.
