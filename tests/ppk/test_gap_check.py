@@ -163,7 +163,8 @@ def test_a_check_that_fails_keeps_the_solution(gnss_only) -> None:  # type: igno
 
     out = check_gap_sigmas(sol, sim.flight.typed(), sim.rig, Method.BATCH, None, broken)
     assert np.array_equal(out.trajectory.sigma_p, sol.trajectory.sigma_p)
-    assert "gap check: not run (the solve with simulated outages failed: batch: the system is indeterminate" in (
-        out.trajectory.meta["notes"]
+    assert (
+        "gap check: not run (the solve with simulated outages failed: batch: the system is indeterminate"
+        in (out.trajectory.meta["notes"])
     )
     assert out.diagnostics["gap_check"]["applied"] is False
