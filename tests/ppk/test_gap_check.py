@@ -140,6 +140,13 @@ def test_an_honest_model_is_left_alone(gnss_only) -> None:  # type: ignore[no-un
     assert not gc["applied"] and gc["scale"] == 1.0, gc
     assert 0.5 < gc["rms_before"] < np.sqrt(gc["threshold"]), gc
     assert "gap_sigma_scale" not in sol.trajectory.meta
+    # what a 20 s outage costs on this flight, from fixes: the same order as in the real outages
+    # (measured: 0.36 m mean at the simulated outages, 0.59 m in the real ones)
+    tr = sol.trajectory
+    p = np.column_stack([np.interp(tr.t_s, sim.truth.t_s, sim.truth.enu_p[:, i]) for i in range(2)])
+    _, _, w = _outage_stats(sim, tr)
+    real = float(np.hypot(*(tr.enu_p[w, :2] - p[w]).T).mean())
+    assert 0.3 < gc["error_h_mean"] / real < 3.0 and gc["error_h_max"] >= gc["error_h_mean"], (gc, real)
 
 
 def test_a_flight_without_gaps_is_not_touched() -> None:

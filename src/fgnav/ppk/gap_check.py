@@ -102,6 +102,9 @@ class GapCheck:
         scale: the growth scale found (1: none needed).
         applied: whether the flight's gaps got it.
         seconds: wall time of the check [s].
+        error_h_mean: mean horizontal error of the antenna at the withheld fixes [m]: what a gap
+            of that length costs on this flight (a QC figure for the user).
+        error_h_max: its maximum [m].
     """
 
     gaps: tuple[tuple[float, float], ...]
@@ -113,6 +116,8 @@ class GapCheck:
     scale: float
     applied: bool
     seconds: float
+    error_h_mean: float = math.nan
+    error_h_max: float = math.nan
 
     def text(self) -> str:
         """One line for the notes, the log and the CLI."""
@@ -123,7 +128,8 @@ class GapCheck:
             else "sigmas in the aiding gaps kept"
         )
         return (
-            f"gap check: {len(self.windows)} simulated outages of {lw:.0f} s, {self.n_fixes} withheld fixes, "
+            f"gap check: {len(self.windows)} simulated outages of {lw:.0f} s, {self.n_fixes} withheld fixes "
+            f"(horizontal error {self.error_h_mean:.3g} m mean, {self.error_h_max:.3g} m max), "
             f"error/sigma RMS {self.rms_before:.2f}"
             + (f" -> {self.rms_after:.2f}" if self.applied else f" (test threshold {math.sqrt(self.threshold):.2f})")
             + f": {what}"
@@ -141,6 +147,8 @@ class GapCheck:
             "scale": self.scale,
             "applied": self.applied,
             "seconds": self.seconds,
+            "error_h_mean": self.error_h_mean,
+            "error_h_max": self.error_h_max,
             "text": self.text(),
         }
 
@@ -444,6 +452,8 @@ def check_gap_sigmas(
         scale=k if applied else 1.0,
         applied=applied,
         seconds=time.perf_counter() - t0,
+        error_h_mean=float(np.hypot(e[:, 0], e[:, 1]).mean()),
+        error_h_max=float(np.hypot(e[:, 0], e[:, 1]).max()),
     )
     if applied:
         tr = inflate(tr, gaps, k)
