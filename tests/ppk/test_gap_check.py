@@ -175,3 +175,36 @@ def test_a_check_that_fails_keeps_the_solution(gnss_only) -> None:  # type: igno
         in (out.trajectory.meta["notes"])
     )
     assert out.diagnostics["gap_check"]["applied"] is False
+
+
+def test_a_gap_much_longer_than_the_simulated_outages_keeps_its_sigmas() -> None:
+    """Three 20 s outages and one of 100 s: the scale of 20 s outages is not carried to 100 s."""
+    outages = ((60.0, 20.0), (120.0, 20.0), (180.0, 20.0), (260.0, 100.0))
+    sim = simulate_paper_flight(
+        PaperScenario(
+            seed=3,
+            duration_s=400.0,
+            laser=False,
+            radar=False,
+            gnss_outages=outages,
+            gnss_sigma_pos=(0.03, 0.03, 0.06),
+        )
+    )
+    imu = dataclasses.replace(
+        sim.rig.imu,
+        accelerometer_noise_density=sim.rig.imu.accelerometer_noise_density / 4,
+        gyroscope_noise_density=sim.rig.imu.gyroscope_noise_density / 4,
+    )
+    rig = dataclasses.replace(sim.rig, imu=imu)
+    off = ppk.solve(sim.flight, rig, method="batch", options=BatchOptions(noise_estimation=False, gap_check=False))
+    on = ppk.solve(sim.flight, rig, method="batch", options=BatchOptions(noise_estimation=False))
+    gc = on.diagnostics["gap_check"]
+    assert gc["applied"] and len(gc["gaps"]) == 4 and gc["n_scaled"] == 3, gc
+    # 21 s outages (the median gap) fit twice only: half as long, 10.5 s, fit 8 times
+    assert all(b - a == pytest.approx(10.5, abs=0.1) for a, b in gc["windows"]), gc["windows"]
+    t = on.trajectory.t_s
+    long_gap = (t > 259.5) & (t < 361.0)
+    short = (t > 61.0) & (t < 80.0)
+    assert np.array_equal(on.trajectory.sigma_p[long_gap], off.trajectory.sigma_p[long_gap])
+    assert (on.trajectory.sigma_p[short] > off.trajectory.sigma_p[short]).all()
+    assert "in 3 of the 4 aiding gap(s)" in gc["text"]

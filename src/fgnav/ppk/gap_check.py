@@ -17,8 +17,9 @@ every default solve of a flight that has such gaps (:func:`fgnav.ppk.solve`),
    radar) longer than ``GAP_INTERVALS`` times their median interval and ``MIN_GAP_S``. None:
    nothing runs, the solution is returned as it is.
 2. Up to ``MAX_WINDOWS`` windows of the gaps' median length are placed in the aided part of the
-   noise-estimation span (``noise_estimation_span_s``), each with an aided margin of its length
-   (at least ``MIN_MARGIN_S``) on either side, none in the first ``START_S``.
+   noise-estimation span (``noise_estimation_span_s``), each with an aided margin of half its
+   length (at least ``MIN_MARGIN_S``) on either side, none in the first ``START_S``; shorter
+   ones (down to the median over ``MAX_SHORTER``) where those do not fit.
 3. The same method solves that span again with the windows' aiding withheld (the GNSS fixes
    kept as nodes with a sigma of ``WITHHELD_SIGMA_M``, station epochs removed), with the noise
    scale of the solve fixed.
@@ -31,7 +32,8 @@ every default solve of a flight that has such gaps (:func:`fgnav.ppk.solve`),
    three degrees of freedom per window, divided by those degrees (each window is one draw of a
    slowly varying error): a model whose sigmas are right is left alone 19 times in 20.
    Applied: in the flight's real gaps the position and velocity sigmas become
-   ``sqrt(s_a^2 + k^2 g)`` (``s_a`` from the gap's edges), a warning and the trajectory header
+   ``sqrt(s_a^2 + k^2 g)`` (``s_a`` from the gap's edges; gaps longer than ``MAX_SHORTER`` times
+   the simulated outages keep theirs), a warning and the trajectory header
    (``gap_sigma_scale``) say so, and ``diagnostics["gap_check"]`` has the figures.
 
 The trajectory itself is not changed: inflating the IMU noise in the solve instead gave the same
@@ -84,6 +86,9 @@ WITHHELD_SIGMA_M = 1.0e4
 """Position (and velocity) sigma of a withheld fix: a node, no information [m]."""
 MAX_SCALE = 10.0
 """Largest scale applied; a larger need is reported as a broken IMU model."""
+MAX_SHORTER = 4.0
+"""Simulated outages are at least the gaps' median length over this; the scale they give is
+applied to gaps at most this many times their length."""
 CONFIDENCE = 0.95
 """Significance of the test that applies the scale."""
 
@@ -105,6 +110,7 @@ class GapCheck:
         error_h_mean: mean horizontal error of the antenna at the withheld fixes [m]: what a gap
             of that length costs on this flight (a QC figure for the user).
         error_h_max: its maximum [m].
+        n_scaled: gaps whose sigmas were scaled (those at most ``MAX_SHORTER`` times the outages' length).
     """
 
     gaps: tuple[tuple[float, float], ...]
@@ -118,12 +124,13 @@ class GapCheck:
     seconds: float
     error_h_mean: float = math.nan
     error_h_max: float = math.nan
+    n_scaled: int = 0
 
     def text(self) -> str:
         """One line for the notes, the log and the CLI."""
         lw = self.windows[0][1] - self.windows[0][0] if self.windows else 0.0
         what = (
-            f"sigma growth in the {len(self.gaps)} aiding gap(s) x{self.scale:.2f}"
+            f"sigma growth in {self.n_scaled} of the {len(self.gaps)} aiding gap(s) x{self.scale:.2f}"
             if self.applied
             else "sigmas in the aiding gaps kept"
         )
@@ -149,6 +156,7 @@ class GapCheck:
             "seconds": self.seconds,
             "error_h_mean": self.error_h_mean,
             "error_h_max": self.error_h_max,
+            "n_scaled": self.n_scaled,
             "text": self.text(),
         }
 
@@ -397,12 +405,13 @@ def check_gap_sigmas(
     if not gaps:
         return sol
     t0 = time.perf_counter()
-    length = float(np.median([b - a for a, b in gaps]))
+    length = median = float(np.median([b - a for a, b in gaps]))
     span = _span(options)
     end = t_hi if span is None else min(t_hi, float(streams.t_s(streams.imu.stamp_ns[:1])[0]) + span)
     windows = place_windows(t_aid, thr, length, end)
-    while len(windows) < MIN_WINDOWS and length > 3 * MIN_GAP_S:
-        length = max(length / 2, 3 * MIN_GAP_S)  # a long gap: shorter outages where they fit
+    while len(windows) < MIN_WINDOWS and length > max(3 * MIN_GAP_S, median / MAX_SHORTER):
+        # long gaps: shorter outages where they fit, down to a quarter of the gaps' median length
+        length = max(length / 2, 3 * MIN_GAP_S, median / MAX_SHORTER)
         windows = place_windows(t_aid, thr, length, end)
     if len(windows) < MIN_WINDOWS:
         note = f"gap check: not run (room for {len(windows)} simulated outages of {length:.0f} s, {MIN_WINDOWS} needed)"
@@ -454,9 +463,11 @@ def check_gap_sigmas(
         seconds=time.perf_counter() - t0,
         error_h_mean=float(np.hypot(e[:, 0], e[:, 1]).mean()),
         error_h_max=float(np.hypot(e[:, 0], e[:, 1]).max()),
+        n_scaled=sum(1 for a, b in gaps if b - a <= MAX_SHORTER * length) if applied else 0,
     )
     if applied:
-        tr = inflate(tr, gaps, k)
+        # a scale found on outages of `length` is not carried to gaps many times longer
+        tr = inflate(tr, [(a, b) for a, b in gaps if b - a <= MAX_SHORTER * length], k)
         logger.warning("%s: %s", m.value, res.text())
         if k >= MAX_SCALE:
             logger.warning(
