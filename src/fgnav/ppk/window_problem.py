@@ -44,8 +44,8 @@ class WindowOptions:
         min_check_rows: windows with fewer rows than this are not checked.
     """
 
-    window_nodes: int = 40
-    step_nodes: int = 20
+    window_nodes: int = 60
+    step_nodes: int = 40
     problem: ProblemOptions = field(default_factory=_default_problem)
     fusion: FusionOptions = field(default_factory=FusionOptions)
     parallel: bool = True
