@@ -103,9 +103,8 @@ def _outage_stats(sim, tr):  # type: ignore[no-untyped-def]
     return float(np.sqrt(np.mean(z**2))), float(np.mean(np.abs(z) <= 2.0)), w
 
 
-def test_a_rig_whose_imu_is_too_good_gets_honest_sigmas_in_the_gaps(gnss_only) -> None:  # type: ignore[no-untyped-def]
-    """The rig claims 1/4 of the IMU's noise and the estimation is off: confident garbage in the outages."""
-    sim = gnss_only
+def _too_good_rig_solves(sim):  # type: ignore[no-untyped-def]
+    """Batch solves with a rig that claims a quarter of the IMU's noise, estimation off: check off, check on."""
     imu = dataclasses.replace(
         sim.rig.imu,
         accelerometer_noise_density=sim.rig.imu.accelerometer_noise_density / 4,
@@ -114,6 +113,13 @@ def test_a_rig_whose_imu_is_too_good_gets_honest_sigmas_in_the_gaps(gnss_only) -
     rig = dataclasses.replace(sim.rig, imu=imu)
     off = ppk.solve(sim.flight, rig, method="batch", options=BatchOptions(noise_estimation=False, gap_check=False))
     on = ppk.solve(sim.flight, rig, method="batch", options=BatchOptions(noise_estimation=False))
+    return off, on
+
+
+def test_a_rig_whose_imu_is_too_good_gets_honest_sigmas_in_the_gaps(gnss_only) -> None:  # type: ignore[no-untyped-def]
+    """The rig claims 1/4 of the IMU's noise and the estimation is off: confident garbage in the outages."""
+    sim = gnss_only
+    off, on = _too_good_rig_solves(sim)
     rms_off, in_off, w = _outage_stats(sim, off.trajectory)
     rms_on, in_on, _ = _outage_stats(sim, on.trajectory)
     gc = on.diagnostics["gap_check"]
@@ -190,14 +196,7 @@ def test_a_gap_much_longer_than_the_simulated_outages_keeps_its_sigmas() -> None
             gnss_sigma_pos=(0.03, 0.03, 0.06),
         )
     )
-    imu = dataclasses.replace(
-        sim.rig.imu,
-        accelerometer_noise_density=sim.rig.imu.accelerometer_noise_density / 4,
-        gyroscope_noise_density=sim.rig.imu.gyroscope_noise_density / 4,
-    )
-    rig = dataclasses.replace(sim.rig, imu=imu)
-    off = ppk.solve(sim.flight, rig, method="batch", options=BatchOptions(noise_estimation=False, gap_check=False))
-    on = ppk.solve(sim.flight, rig, method="batch", options=BatchOptions(noise_estimation=False))
+    off, on = _too_good_rig_solves(sim)
     gc = on.diagnostics["gap_check"]
     assert gc["applied"] and len(gc["gaps"]) == 4 and gc["n_scaled"] == 3, gc
     # 21 s outages (the median gap) fit twice only: half as long, 10.5 s, fit 8 times
