@@ -68,17 +68,14 @@ def solve(
         sol = _dispatch(streams, rig, m, options, flight)
         used = [rig]
 
-        def resolve(r: Rig, mm: Method, o: BatchOptions | EkfOptions | WindowOptions | None) -> Solution:
-            used[0] = r  # the last solve is the one returned: its rig has the corrected time offsets
-            return _dispatch(streams, r, mm, o, flight)
-
-        def resolve_on(
-            r: Rig, mm: Method, o: BatchOptions | EkfOptions | WindowOptions | None, s: FlightStreams
+        def resolve(
+            r: Rig, mm: Method, o: BatchOptions | EkfOptions | WindowOptions | None, s: FlightStreams = streams
         ) -> Solution:
+            used[0] = r  # the time-offset check's last solve is the one it returns: the corrected rig
             return _dispatch(s, r, mm, o, flight)
 
         sol = check_time_offsets(sol, streams, rig, m, options, resolve)
-        sol = check_gap_sigmas(sol, streams, used[0], m, options, resolve_on)
+        sol = check_gap_sigmas(sol, streams, used[0], m, options, resolve)
         return _flag_imu_gaps(sol, streams, rig)
     except FgnavError:
         raise

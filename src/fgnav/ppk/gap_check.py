@@ -143,30 +143,13 @@ class GapCheck:
         )
 
     def as_dict(self) -> dict[str, Any]:
-        """The figures for ``diagnostics["gap_check"]``."""
-        return {
-            "gaps": [list(g) for g in self.gaps],
-            "windows": [list(w) for w in self.windows],
-            "n_fixes": self.n_fixes,
-            "rms_before": self.rms_before,
-            "rms_after": self.rms_after,
-            "threshold": self.threshold,
-            "scale": self.scale,
-            "applied": self.applied,
-            "seconds": self.seconds,
-            "error_h_mean": self.error_h_mean,
-            "error_h_max": self.error_h_max,
-            "n_scaled": self.n_scaled,
-            "text": self.text(),
-        }
+        """The figures for ``diagnostics["gap_check"]`` (every field, and ``text``)."""
+        return {**dataclasses.asdict(self), "text": self.text()}
 
 
 def enabled(options: Any) -> bool:
     """Whether the options ask for the check (default yes)."""
-    if options is None:
-        return True
-    prob = getattr(options, "problem", options)
-    return bool(getattr(options, "gap_check", getattr(prob, "gap_check", True)))
+    return bool(getattr(getattr(options, "problem", options), "gap_check", True))
 
 
 def aiding_times(streams: FlightStreams, rig: Rig) -> FloatArray:
@@ -220,37 +203,34 @@ def place_windows(t_aid: FloatArray, thr: float, length: float, end_s: float) ->
     return out
 
 
+def inside(t: FloatArray, windows: list[tuple[float, float]]) -> np.ndarray:
+    """Epochs strictly inside any of ``windows``."""
+    t = np.asarray(t, float)
+    return np.any([(t > a) & (t < b) for a, b in windows], axis=0) if windows else np.zeros(len(t), bool)
+
+
 def withheld(streams: FlightStreams, rig: Rig, windows: list[tuple[float, float]]) -> tuple[FlightStreams, np.ndarray]:
-    """The flight with the aiding of ``windows`` withheld, and the mask of the withheld GNSS rows."""
+    """The flight with the aiding of ``windows`` withheld, and the mask of the withheld GNSS rows.
+
+    The withheld fixes keep their rows with a sigma of ``WITHHELD_SIGMA_M``; the other rows keep
+    the file's sigma or, where it has none (NaN), the rig's, as
+    :func:`fgnav.ppk.measurements.collect` reads them.
+    """
     from fgnav.core.streams import cut_rows
     from fgnav.ppk.measurements import sensor_times
 
     g = streams.gnss
     assert g is not None
-    tg = sensor_times(streams, g.stamp_ns, rig.gnss)
-    mask = np.zeros(len(tg), bool)
-    for a, b in windows:
-        mask |= (tg > a) & (tg < b)
-    sp = np.tile(np.array(rig.gnss.sigma_pos, float), (len(tg), 1))
-    if g.sigma_enu_p is not None:
-        s = np.asarray(g.sigma_enu_p, float)
-        sp = np.where(np.isfinite(s) & (s > 0), s, sp)
-    sp[mask] = WITHHELD_SIGMA_M
-    sv = None
-    if g.enu_v_ant is not None:
-        sv = np.tile(np.array(rig.gnss.sigma_vel, float), (len(tg), 1))
-        if g.sigma_enu_v is not None:
-            s = np.asarray(g.sigma_enu_v, float)
-            sv = np.where(np.isfinite(s) & (s > 0), s, sv)
-        sv[mask] = WITHHELD_SIGMA_M
-    gnss = dataclasses.replace(g, sigma_enu_p=sp, sigma_enu_v=sv)
-    tracks = {}
-    for name, tr in streams.tracks.items():
-        t = streams.t_s(tr.stamp_ns)
-        keep = np.ones(len(t), bool)
-        for a, b in windows:
-            keep &= ~((t > a) & (t < b))
-        tracks[name] = cut_rows(tr, keep)
+    mask = inside(sensor_times(streams, g.stamp_ns, rig.gnss), windows)
+
+    def sigma(s: FloatArray | None) -> FloatArray:
+        out = np.full((len(mask), 3), np.nan) if s is None else np.array(s, float, copy=True)
+        out[mask] = WITHHELD_SIGMA_M
+        return out
+
+    sv = None if g.enu_v_ant is None else sigma(g.sigma_enu_v)
+    gnss = dataclasses.replace(g, sigma_enu_p=sigma(g.sigma_enu_p), sigma_enu_v=sv)
+    tracks = {k: cut_rows(tr, ~inside(streams.t_s(tr.stamp_ns), windows)) for k, tr in streams.tracks.items()}
     return dataclasses.replace(streams, gnss=gnss, tracks=tracks), mask
 
 
@@ -277,8 +257,9 @@ def _check_options(m: Method, options: Any, factors: Mapping[str, float] | None)
 
 
 def _span(options: Any) -> float | None:
-    prob = getattr(options, "problem", options)
-    v = getattr(prob, "noise_estimation_span_s", 600.0) if prob is not None else 600.0
+    from fgnav.ppk.problem.options import ProblemOptions
+
+    v = getattr(getattr(options, "problem", options), "noise_estimation_span_s", ProblemOptions.noise_estimation_span_s)
     return None if v is None else float(v)
 
 
@@ -302,36 +283,33 @@ def fit_scale(e: FloatArray, s: FloatArray, s_a: FloatArray, s_f: FloatArray) ->
     m1 = ms(1.0)
     if m1 <= 1.0 or not g.any():
         return m1, 1.0, m1
-    lo, hi = 1.0, MAX_SCALE
-    if ms(hi) > 1.0:
-        return m1, hi, ms(hi)
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if ms(mid) > 1.0 else (lo, mid)
-    return m1, hi, ms(hi)
+    if ms(MAX_SCALE) > 1.0:
+        return m1, MAX_SCALE, ms(MAX_SCALE)
+    from scipy.optimize import brentq
+
+    k = float(brentq(lambda x: ms(x) - 1.0, 1.0, MAX_SCALE, xtol=1e-10))
+    return m1, k, ms(k)
 
 
 def _score(
     tr: Any, streams: FlightStreams, rig: Rig, mask: np.ndarray, windows: list[tuple[float, float]], factors: Any
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, np.ndarray]:
     """Per withheld fix and axis: error, sigma, edge sigma, fix sigma; and each fix's window (fixes at a node)."""
-    from fgnav.ppk.measurements import sensor_times
+    from fgnav.ppk.measurements import collect
+    from fgnav.ppk.problem.keyframes import nearest_node
 
     g = streams.gnss
-    assert g is not None and tr.sigma_p is not None
-    tg = sensor_times(streams, g.stamp_ns, rig.gnss)
+    fixes = collect(streams, rig).gnss  # the fixes as the solver reads them: times, white sigma
+    assert g is not None and fixes is not None and tr.sigma_p is not None
+    tg = fixes.t_s
     t_s = np.asarray(tr.t_s, float)
-    j = np.clip(np.searchsorted(t_s, tg), 1, len(t_s) - 1)
-    j = np.where(np.abs(t_s[j - 1] - tg) < np.abs(t_s[j] - tg), j - 1, j)
+    j = nearest_node(t_s, tg)
     at_node = np.abs(t_s[j] - tg) < 1e-3
     z = geodetic2enu(g.lat_deg, g.lon_deg, g.h_m, tr.origin)
     lever = np.array(rig.gnss.lever_arm, float)
     f = dict(factors or {})
     fs = np.array([f.get("gnss_pos", 1.0)] * 2 + [f.get("gnss_up", f.get("gnss_pos", 1.0))])
-    sf = np.tile(np.array(rig.gnss.sigma_pos, float), (len(tg), 1))
-    if g.sigma_enu_p is not None:
-        s = np.asarray(g.sigma_enu_p, float)
-        sf = np.where(np.isfinite(s) & (s > 0), s, sf)
+    sf = fixes.sigma_white if fixes.sigma_white is not None else fixes.sigma_p
     E, S, SA, SF, W = [], [], [], [], []
     for iw, (a, b) in enumerate(windows):
         rows = np.flatnonzero(mask & at_node & (tg > a) & (tg < b))
@@ -405,9 +383,12 @@ def check_gap_sigmas(
     if not gaps:
         return sol
     t0 = time.perf_counter()
+    from fgnav.ppk.measurements import first_imu_time
+
     length = median = float(np.median([b - a for a, b in gaps]))
     span = _span(options)
-    end = t_hi if span is None else min(t_hi, float(streams.t_s(streams.imu.stamp_ns[:1])[0]) + span)
+    t_first = first_imu_time(streams)
+    end = t_hi if span is None else min(t_hi, t_first + span)
     windows = place_windows(t_aid, thr, length, end)
     while len(windows) < MIN_WINDOWS and length > max(3 * MIN_GAP_S, median / MAX_SHORTER):
         # long gaps: shorter outages where they fit, down to a quarter of the gaps' median length
@@ -419,7 +400,6 @@ def check_gap_sigmas(
     factors = sol.diagnostics.get("noise_scale")
     cut = streams
     if span is not None:  # the solve of the check ends after its last window's aided margin
-        t_first = float(streams.t_s(streams.imu.stamp_ns[:1])[0])
         cut = head(streams, min(span, windows[-1][1] - t_first + 2 * length + 30.0))
     try:
         test, mask = withheld(cut, rig, windows)
@@ -437,8 +417,9 @@ def check_gap_sigmas(
     # edges' dominate, a float fix) the error says nothing about the growth. The selection is on
     # sigmas alone, not on the errors, so it does not bias the test.
     use = np.maximum(s**2 - sa**2, 0.0) > sa**2 + sf**2
-    pairs = {(int(iw[r]), int(c)) for r, c in zip(*np.nonzero(use), strict=True)}
-    n_win = len({w for w, _ in pairs})
+    per_window = np.zeros((len(windows), 3), bool)  # (window, axis) pairs with a scored row
+    np.logical_or.at(per_window, iw, use)
+    n_win = int(per_window.any(axis=1).sum())
     if n_win < MIN_WINDOWS:
         note = (
             f"gap check: not run ({n_win} of {len(windows)} simulated outages of {length:.0f} s where the sigma "
@@ -447,7 +428,7 @@ def check_gap_sigmas(
         return _noted(sol, note, None)
     from scipy.stats import chi2
 
-    dof = len(pairs)
+    dof = int(per_window.sum())
     threshold = float(chi2.ppf(CONFIDENCE, dof) / dof)
     m1, k, mk = fit_scale(e[use], s[use], sa[use], sf[use])
     applied = m1 > threshold and k > 1.0
