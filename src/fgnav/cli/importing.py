@@ -82,6 +82,16 @@ def _parse_columns(value: str | None) -> dict[str, str]:
     return out
 
 
+def _parse_origin(value: str | None) -> tuple[float, float, float] | None:
+    if value is None:
+        return None
+    try:
+        lat, lon, h = (float(v) for v in value.split(","))
+    except ValueError as err:
+        raise FlightFormatError(f"--local-origin {value!r}: expected LAT,LON,H (deg, deg, m)") from err
+    return lat, lon, h
+
+
 def _options(
     topic: tuple[str, ...],
     track: tuple[str, ...],
@@ -93,6 +103,7 @@ def _options(
     allow_partial: bool,
     max_gap_s: float,
     imu_instance: int,
+    local_origin: str | None = None,
 ) -> Any:
     from fgnav.io.raw import AccelUnit, GyroUnit, ImportOptions, StampSource
 
@@ -107,6 +118,7 @@ def _options(
         time_unit_s=_TIME_UNITS[time_unit],
         max_gap_s=max_gap_s,
         imu_instance=imu_instance,
+        local_origin=_parse_origin(local_origin),
     )
 
 
@@ -170,6 +182,12 @@ def _common(fn: Any) -> Any:
             default=0.5,
             show_default=True,
             help="Report stamp intervals above this (and above 5 median intervals) as gaps.",
+        ),
+        click.option(
+            "--local-origin",
+            default=None,
+            metavar="LAT,LON,H",
+            help="Geodetic origin (deg, deg, m) of positions given as local x, y, z (east, north, up) in a text log.",
         ),
         click.option(
             "--imu-instance",

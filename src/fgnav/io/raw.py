@@ -170,6 +170,9 @@ class ImportOptions:
         time_unit_s: CSV time column unit in seconds (1e-3 for ms ticks).
         imu_instance: which instance of a multi-IMU ULog/DataFlash log.
         max_gap_s: a stamp difference above this (and above 5 median intervals) is a gap.
+        local_origin: ``(lat [deg], lon [deg], h [m])`` of the frame of positions given as local
+            ``x, y, z`` east, north, up [m] in a text log (a survey or motion-capture frame, the
+            KITTI "GPS" of gtsam's example data); they are converted to WGS84 ``lat, lon, h``.
     """
 
     topics: dict[Role, str] = field(default_factory=dict)
@@ -182,6 +185,7 @@ class ImportOptions:
     time_unit_s: float = 1.0
     imu_instance: int = 0
     max_gap_s: float = 0.5
+    local_origin: tuple[float, float, float] | None = None
 
 
 def norm_msgtype(msgtype: str) -> str:

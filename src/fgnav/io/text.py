@@ -8,6 +8,12 @@ the user's map (``ImportOptions.columns``: canonical -> file column). The time u
 ``ImportOptions.time_unit_s`` (or ``(ms)``/``(millisecond)`` in the column name). Units of the
 values: ``accel_unit``/``gyro_unit`` options, else detection (see :mod:`fgnav.io.normalize`).
 
+Positions in a local frame (``x, y, z``: east, north, up [m] about a point, as a survey grid,
+a motion-capture room or the KITTI "GPS" of gtsam's example data give them) are read as GNSS
+fixes when the file has no ``lat, lon, h`` and ``ImportOptions.local_origin`` gives the frame's
+geodetic origin: they are converted to WGS84 with pymap3d (``enu2geodetic``). Without the
+origin a file holding only such positions is refused, naming ``--local-origin``.
+
 Without a header, the i2Nav group's formats (KF-GINS, OB_GINS) are recognized:
 
 - IMU, 7 columns: GPS seconds of week at the interval end, increments dtheta_xyz [rad] and
@@ -31,7 +37,7 @@ import numpy as np
 import pandas as pd
 
 from fgnav.errors import LogFormatError
-from fgnav.frames import ENU_R_NED, FLU_R_FRD, matrix2rpy, rpy2matrices
+from fgnav.frames import ENU_R_NED, FLU_R_FRD, enu2geodetic, matrix2rpy, rpy2matrices
 from fgnav.io.checks import read_csv, seconds_to_ns, show
 from fgnav.io.raw import AccelUnit, GyroUnit, ImportOptions, RawLog, RawStream, Role, TopicInfo
 
@@ -54,12 +60,16 @@ ALIASES: dict[str, tuple[str, ...]] = {
     "std_e": ("std_e", "sde"),
     "std_n": ("std_n", "sdn"),
     "std_u": ("std_u", "sdu"),
+    "x": ("x", "pos_x", "position_x", "x_m", "east", "east_m"),
+    "y": ("y", "pos_y", "position_y", "y_m", "north", "north_m"),
+    "z": ("z", "pos_z", "position_z", "z_m", "up", "up_m"),
     "range": ("range",),
     "azimuth": ("azimuth",),
     "elevation": ("elevation",),
 }
 _IMU = ("ax", "ay", "az", "wx", "wy", "wz")
 _GNSS = ("lat", "lon", "h")
+_LOCAL = ("x", "y", "z")
 _TRACK = ("range", "azimuth", "elevation")
 
 
@@ -154,7 +164,10 @@ def read_text_log(path: Path, opts: ImportOptions) -> RawLog:
         )
     stamp = seconds_to_ns(t * unit, where=f"{path}: column {tcol!r}", error=LogFormatError)
     streams: list[RawStream] = []
-    for role, need in ((Role.IMU, _IMU), (Role.GNSS, _GNSS), (Role.LASER, _TRACK)):
+    local = not all(c in cols for c in _GNSS) and all(c in cols for c in _LOCAL)
+    origin = _local_origin(path, opts) if local else None
+    gnss_need = _LOCAL if origin is not None else _GNSS
+    for role, need in ((Role.IMU, _IMU), (Role.GNSS, gnss_need), (Role.LASER, _TRACK)):
         if not all(c in cols for c in need):
             continue
         out = pd.DataFrame({"stamp_ns": stamp, "msg_index": np.arange(len(df))})
@@ -175,13 +188,27 @@ def read_text_log(path: Path, opts: ImportOptions) -> RawLog:
                 )
             out[c] = v.to_numpy(float)
         notes = [f"columns: {', '.join(f'{c}={cols[c]}' for c in ['t', *extra])}; time unit {unit:g} s"]
+        if role is Role.GNSS and origin is not None:
+            out = _local_to_geodetic(out, origin)
+            notes.append(
+                f"positions x, y, z taken as east, north, up [m] of a local frame with origin "
+                f"lat {origin[0]:.8f}, lon {origin[1]:.8f}, h {origin[2]:.3f} m; converted to WGS84 (pymap3d)"
+            )
         if role is Role.GNSS and "h" in cols and "sea" in cols["h"].lower():
             notes.append(f"h from {cols['h']!r}: height above mean sea level, not ellipsoidal")
         streams.append(RawStream(role, path.name, "csv", out, AccelUnit.AUTO, GyroUnit.AUTO, notes))
+    if local and origin is None:
+        where = f"columns {', '.join(repr(cols[c]) for c in _LOCAL)}"
+        if not streams:
+            raise LogFormatError(
+                f"{path}: {where} look like positions in a local frame; give its geodetic origin with "
+                f"--local-origin LAT,LON,H (axes taken as east, north, up), or map lat, lon, h with --columns"
+            )
+        logger.warning("%s: %s not read as positions: no --local-origin given", path, where)
     if not streams:
         raise LogFormatError(
-            f"{path}: no IMU (ax..wz), GNSS (lat, lon, h) or range/azimuth/elevation columns "
-            f"among {list(df.columns)}; map them with --columns ax=COL,..."
+            f"{path}: no IMU (ax..wz), GNSS (lat, lon, h or local x, y, z) or range/azimuth/elevation "
+            f"columns among {list(df.columns)}; map them with --columns ax=COL,..."
         )
     return RawLog(
         path=str(path),
@@ -190,6 +217,32 @@ def read_text_log(path: Path, opts: ImportOptions) -> RawLog:
         streams=streams,
         topics=[TopicInfo(path.name, "csv", stamp, streams[0].role)],
     )
+
+
+def _local_origin(path: Path, opts: ImportOptions) -> tuple[float, float, float] | None:
+    """The checked ``local_origin`` option (None when not given)."""
+    if opts.local_origin is None:
+        return None
+    try:
+        lat, lon, h = (float(v) for v in opts.local_origin)
+    except (TypeError, ValueError) as err:
+        raise LogFormatError(f"{path}: local origin {opts.local_origin!r}: expected (lat, lon, h)") from err
+    if not (abs(lat) <= 90.0 and -180.0 <= lon <= 360.0 and abs(h) < 1e5):
+        raise LogFormatError(
+            f"{path}: local origin lat {lat:g}, lon {lon:g}, h {h:g}: expected lat in [-90, 90] deg, "
+            f"lon in [-180, 360] deg and h in metres"
+        )
+    return lat, lon, h
+
+
+def _local_to_geodetic(out: pd.DataFrame, origin: tuple[float, float, float]) -> pd.DataFrame:
+    """Replace the local ``x, y, z`` columns by WGS84 ``lat, lon, h`` (NaN rows stay NaN)."""
+    enu = out[list(_LOCAL)].to_numpy(float)
+    geo = enu2geodetic(enu, origin)
+    out = out.drop(columns=list(_LOCAL))
+    for n, c in enumerate(_GNSS):
+        out.insert(2 + n, c, geo[:, n])
+    return out
 
 
 def _numeric(path: Path, sep: str) -> np.ndarray:
