@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from fgnav._blas import single_threaded
-from fgnav._typing import FloatArray
+from fgnav._typing import Array3, FloatArray, Vec3
 from fgnav.core.streams import FlightStreams
 from fgnav.errors import SolverError
 from fgnav.frames import matrix2rpy
@@ -77,7 +77,8 @@ class EkfOptions:
         zupt: zero-velocity updates at rest (rule of :func:`fgnav.ppk.problem.zupt_nodes`).
         zupt_sigma: their 1-sigma [m/s].
         min_attitude_sigma: floor of the initial attitude 1-sigma from the alignment [rad].
-        initial_velocity_sigma: initial velocity 1-sigma when GNSS has no velocity [m/s].
+        initial_velocity_sigma: initial velocity 1-sigma when GNSS has no velocity and no two fixes
+            around the start give one (:func:`fix_velocity`) [m/s].
         consider_calibration: carry the stations' calibration leftovers (the rig's ``bias_sigma``
             and ``scale_sigma``) as consider parameters (Schmidt-Kalman): not estimated, but their
             covariance weights every station update and stays in the reported sigmas.
@@ -146,6 +147,42 @@ def _events(meas: Measurements, t_lo: float, t_hi: float) -> tuple[FloatArray, l
     return epochs, per
 
 
+def fix_velocity(
+    t_s: FloatArray,
+    enu_p: Array3,
+    sigma_p: Array3,
+    t0: float,
+    imu: ImuSamples,
+    gravity: float,
+    max_span_s: float = 3.0,
+    min_accel: float = 0.5,
+) -> tuple[Vec3, Vec3] | None:
+    """Velocity at ``t0`` differenced from two position fixes around it, and its 1-sigma per axis.
+
+    Of the pairs ``(a, b)`` with ``t_a <= t0 <= t_b`` no more than ``max_span_s`` apart, the one with
+    the smallest sigma is taken. The sigma holds the fixes' noise over the span and the velocity
+    change between ``t0`` and the span's samples, ``a_h * (|t_mid - t0| + span / 2)``, with the
+    horizontal acceleration ``a_h = sqrt(mean |f|^2 - g^2)`` of the IMU over the span (an
+    acceleration perpendicular to gravity adds ``a_h^2`` to ``|f|^2``), at least ``min_accel``.
+    None when no such pair exists.
+    """
+    near = np.flatnonzero(np.abs(t_s - t0) <= max_span_s)
+    best: tuple[float, Vec3, Vec3] | None = None
+    for a in near[t_s[near] <= t0]:
+        for b in near[(t_s[near] >= t0) & (near > a)]:
+            span = float(t_s[b] - t_s[a])
+            if not 0.0 < span <= max_span_s:
+                continue
+            m = (imu.t_s >= t_s[a]) & (imu.t_s <= t_s[b])
+            f2 = float(np.mean(np.sum(imu.accel_body[m] ** 2, axis=1))) if m.any() else gravity**2
+            a_h = max(min_accel, math.sqrt(max(f2 - gravity**2, 0.0)))
+            lag = abs(0.5 * (t_s[a] + t_s[b]) - t0) + 0.5 * span
+            sig = np.hypot(np.hypot(sigma_p[a], sigma_p[b]) / span, a_h * lag)
+            if best is None or float(np.max(sig)) < best[0]:
+                best = (float(np.max(sig)), (enu_p[b] - enu_p[a]) / span, sig)
+    return None if best is None else (best[1], best[2])
+
+
 def _initial(
     imu: ImuSamples, meas: Measurements, rig: Rig, env: NavEnvironment, opts: EkfOptions
 ) -> tuple[float, InsState, FloatArray, Alignment]:
@@ -168,6 +205,10 @@ def _initial(
     p0 = g.enu_p[j0] - R0 @ lever
     sig_v = np.full(3, opts.initial_velocity_sigma)
     v0 = np.zeros(3)
+    if g.enu_v is None:  # a moving start without GNSS velocity: the fixes around it, differenced
+        diff = fix_velocity(g.t_s, g.enu_p, gnss_epoch_sigma(g), t0, imu, env.gravity)
+        if diff is not None:
+            v0, sig_v = diff
     if g.enu_v is not None and g.sigma_v is not None:
         w_nb = imu.gyro_body[imu.interval_index(np.array([t0]))[0]] - R0.T @ env.omega_ie_enu
         v0 = g.enu_v[j0] - R0 @ np.cross(w_nb, lever)
