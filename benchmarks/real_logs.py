@@ -17,7 +17,7 @@ One table per log, one row per method: completes?, alignment source and sigma, a
 position figures, noise scale factors (trajectory header ``noise_scale``). A method that fails is a
 row with its one-line error. Run::
 
-    python benchmarks/real_logs.py [--methods batch,ekf,combined] [--logs ardupilot,px4,husky,rtklib,walk,ansfl]
+    python benchmarks/real_logs.py [--methods batch,ekf,combined] [--logs ardupilot,px4,husky,rtklib,walk,kitti,ansfl]
         [--markdown out.md] [--no-noise-estimation] [--linear]
 """
 
@@ -218,6 +218,37 @@ def cases(data: Path, tmp: Path, groups: set[str]) -> list[Case]:
                     RIGS / "rtklib_walk_0827.yaml",
                     "walk",
                     ref_gnss=g[inwin & (g["q"] == 1)].reset_index(drop=True),
+                    used_gnss=False,
+                )
+            )
+    if "kitti" in groups:
+        from realdata import KITTI, KITTI_WINDOWS, in_windows, kitti_drive
+
+        if (data / KITTI).exists():
+            fl = kitti_drive(data)
+            g = fl.gnss
+            assert g is not None
+            folder = tmp / "kitti"
+            write_flight_csv(fl, folder)
+            out.append(
+                Case(
+                    "KITTI OXTS RT3003 (gtsam example data), every fix used",
+                    folder,
+                    RIGS / "kitti_gtsam.yaml",
+                    "kitti",
+                    ref_gnss=g,
+                )
+            )
+            inwin = in_windows(g["t"].to_numpy(), KITTI_WINDOWS)
+            folder = tmp / "kitti_withheld"
+            write_flight_csv(Flight(imu=fl.imu, gnss=g[~inwin].reset_index(drop=True), meta=fl.meta), folder)
+            out.append(
+                Case(
+                    "KITTI OXTS RT3003 (gtsam example data), three 30 s windows withheld",
+                    folder,
+                    RIGS / "kitti_gtsam.yaml",
+                    "kitti",
+                    ref_gnss=g[inwin].reset_index(drop=True),
                     used_gnss=False,
                 )
             )
@@ -487,7 +518,7 @@ def main() -> None:
     """Run the cases and print the tables."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--methods", default="batch,ekf,combined")
-    ap.add_argument("--logs", default="ardupilot,px4,husky,rtklib,walk,ansfl")
+    ap.add_argument("--logs", default="ardupilot,px4,husky,rtklib,walk,kitti,ansfl")
     ap.add_argument("--markdown", type=Path, default=None)
     ap.add_argument("--no-noise-estimation", action="store_true", help="pass --no-noise-estimation to fgnav solve")
     ap.add_argument("--no-gap-check", action="store_true", help="pass --no-gap-check to fgnav solve")

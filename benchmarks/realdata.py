@@ -21,6 +21,11 @@ and 4 Hz RTK; :func:`rtklib_drive` reads it, :func:`rtklib_gnss_split` decimates
 and withholds those in :data:`RTKLIB_WINDOWS`, :func:`rtklib_rig` is the published rig
 (``examples/rigs/rtklib_drive_0708.yaml``) with its IMU noise densities scaled (x3: the "test" or
 "hand-tuned" rig of the tests and benchmarks).
+
+KITTI (``gtsam_kitti``, SOURCES.md section 1): the OXTS RT3003 IMU at 100 Hz and its INS/GNSS
+positions at 1 Hz in a local frame, as gtsam ships them for its ``IMUKittiExampleGPS``;
+:func:`kitti_drive` imports them with the origin the rig names (:data:`KITTI_ORIGIN`), and
+:data:`KITTI_WINDOWS` are the outages withheld in the benchmark.
 """
 
 from __future__ import annotations
@@ -80,6 +85,26 @@ def walk_gnss_split(
     """``(used, withheld)`` row masks of the walk: every fix outside the windows (4 Hz), every fix inside."""
     inside = in_windows(gnss["t"].to_numpy(), windows)
     return ~inside, inside
+
+
+KITTI = Path("gtsam_kitti")
+KITTI_ORIGIN = (49.0, 8.4, 115.0)
+"""Geodetic origin given to the KITTI positions' local frame (Karlsruhe; examples/rigs/kitti_gtsam.yaml)."""
+KITTI_WINDOWS = ((100.0, 30.0), (230.0, 30.0), (360.0, 30.0))
+"""GNSS outages simulated on the KITTI drive: (start after the first fix, length) [s]."""
+
+
+def kitti_drive(data: Path) -> Flight:
+    """gtsam's KITTI example data as imported: ``fgnav import IMU GPS --local-origin 49.0,8.4,115``."""
+    from fgnav.io import read_log
+    from fgnav.io.raw import ImportOptions
+
+    d = Path(data) / KITTI
+    return read_log(
+        d / "KittiEquivBiasedImu.txt",
+        extra=[d / "KittiGps_converted.txt"],
+        options=ImportOptions(local_origin=KITTI_ORIGIN),
+    )
 
 
 def in_windows(t: np.ndarray, windows: tuple[tuple[float, float], ...]) -> np.ndarray:
