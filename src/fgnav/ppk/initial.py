@@ -6,8 +6,12 @@ Attitude: the coarse alignment carried along the preintegrated rotations. Positi
 the ground stations (range/azimuth/elevation inverted to a position; preferred, being more
 precise) and GNSS (antenna position), each moved to the IMU with the rotated lever arm; where
 no fix is near a node, the state is propagated with the preintegrated IMU from the last fixed
-node and the mismatch at the next fix is spread linearly over the gap. Velocity: central
-differences of the node positions.
+node and the mismatch at the next fix is spread linearly over the gap. Velocity: differences of
+the fixes themselves (:func:`fix_velocities`, about 1 s central), interpolated to the nodes the
+fixes position; in gaps, the propagated one. (Until 2026-12-24 the velocity was the gradient of the
+node positions taken before the gaps were filled, so a node next to one without a fix differenced
+against a zero position: at the KITTI drive's end the last fix got -62 m/s against its 10 m/s, the
+backward pass's start prior.)
 """
 
 from __future__ import annotations
@@ -56,6 +60,28 @@ def _fixes(
     return out
 
 
+def fix_velocities(t_s: FloatArray, p: Array3, half_window_s: float = 0.5, max_span_s: float = 3.0) -> Array3:
+    """(N, 3) velocity at each fix from the fixes themselves, NaN where no neighbour is near enough.
+
+    The difference between the first and the last fix within ``half_window_s`` on either side
+    (at least the neighbours: about a 1 s central difference, which smooths the fixes' noise), or
+    one-sided where the other side is more than ``max_span_s`` away (a gap), or NaN (an
+    isolated fix).
+    """
+    n = len(t_s)
+    v = np.full((n, 3), np.nan)
+    if n < 2:
+        return v
+    idx = np.arange(n)
+    lo = np.minimum(np.searchsorted(t_s, t_s - half_window_s, side="left"), np.maximum(idx - 1, 0))
+    hi = np.maximum(np.searchsorted(t_s, t_s + half_window_s, side="right") - 1, np.minimum(idx + 1, n - 1))
+    for a, b in ((lo, hi), (idx, hi), (lo, idx)):  # central, then one-sided
+        span = t_s[b] - t_s[a]
+        ok = np.isnan(v[:, 0]) & (b > a) & (span > 0.0) & (span <= max_span_s)
+        v[ok] = (p[b[ok]] - p[a[ok]]) / span[ok, None]
+    return v
+
+
 def initial_states(
     t_nodes: FloatArray,
     pims: list[gtsam.PreintegratedCombinedMeasurements],
@@ -69,6 +95,7 @@ def initial_states(
     """Attitudes (K, 3, 3), positions (K, 3) and velocities (K, 3) at the nodes."""
     R = chain_attitudes(R0, pims, omega_ie_enu)
     P = np.zeros((len(t_nodes), 3))
+    V = np.zeros((len(t_nodes), 3))
     have = np.zeros(len(t_nodes), bool)
     for ts, ps in _fixes(meas, t_nodes, R, lever_gnss):
         if not len(ts):
@@ -83,19 +110,15 @@ def initial_states(
             & (t_nodes - ts[lo] <= max_gap_s)
             & (ts[hi] - t_nodes <= max_gap_s)
         )
+        vs = fix_velocities(ts, ps)
+        fin = np.isfinite(vs).all(axis=1)
         for i in range(3):
             P[ok, i] = np.interp(t_nodes[ok], ts, ps[:, i])
+            if fin.any():
+                V[ok, i] = np.interp(t_nodes[ok], ts[fin], vs[fin, i])
         have |= ok
     if not have.any():
         raise SolverError("no position fix (GNSS or station) near any node: cannot initialize the states")
-    V: Array3 = np.asarray(np.gradient(P, t_nodes, axis=0), np.float64) if len(t_nodes) > 1 else np.zeros_like(P)
-    # smooth the differenced velocity over about 1 s
-    k = max(1, int(round(1.0 / max(float(np.median(np.diff(t_nodes))), 1e-3))))
-    if k > 1:
-        ker = np.ones(k) / k
-        V = np.column_stack(
-            [np.convolve(np.pad(V[:, i], (k // 2, k - 1 - k // 2), mode="edge"), ker, "valid") for i in range(3)]
-        )
     # fill the gaps by IMU propagation, spreading the closing error
     bias = gtsam.imuBias.ConstantBias()
     idx = np.flatnonzero(have)
