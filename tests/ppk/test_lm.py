@@ -9,7 +9,7 @@ import pytest
 from fgnav.ppk.factors.blocks import GnssPositionBlock
 from fgnav.ppk.factors.noise import noise_model
 from fgnav.ppk.keys import X, x_keys
-from fgnav.ppk.lm import LmParams, LmStatus, linearize, optimize
+from fgnav.ppk.lm import LmParams, LmStatus, linearize, optimize, optimize_descending
 from fgnav.ppk.marginalize import marginal_prior
 from fgnav.rig import LossKind, RobustLoss
 
@@ -73,6 +73,22 @@ def test_lm_status_reports_what_happened(rng: np.random.Generator) -> None:
     assert done.status is LmStatus.CONVERGED
     again = optimize(graph, done.values, LmParams(max_iterations=5, relative_tolerance=1e-12))
     assert again.status is LmStatus.CONVERGED  # already at the minimum: no step lowers the cost, none is promised
+
+
+def test_optimize_descending_goes_on_while_the_cost_falls(rng: np.random.Generator) -> None:
+    truth, graph = _pose_chain(rng, 6)
+    far = _perturbed(truth, rng, 0.5)
+    few = LmParams(max_iterations=2, relative_tolerance=1e-12)
+    once = optimize(graph, far, few)
+    assert once.status is LmStatus.MAX_ITERATIONS
+    more = optimize_descending(graph, far, few, continuations=20)
+    # the same minimum as one long run, the iterations and the history of all the runs
+    done = optimize(graph, far, LmParams(max_iterations=100, relative_tolerance=1e-12))
+    assert more.status is LmStatus.CONVERGED and more.iterations > once.iterations
+    assert more.final_error == pytest.approx(done.final_error, rel=1e-9)
+    assert more.initial_error == once.initial_error and len(more.history) == more.iterations
+    # no continuation when the first run converges
+    assert optimize_descending(graph, done.values, few).iterations <= few.max_iterations
 
 
 class _WrongGradient:

@@ -11,7 +11,6 @@ Per-node 1-sigma from gtsam's marginals.
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 import time
 from collections.abc import Sequence
@@ -31,7 +30,7 @@ from fgnav.io.flight import Flight
 from fgnav.io.trajectory import Trajectory
 from fgnav.ppk.factors.blocks import nav_states, vectors
 from fgnav.ppk.keys import B, V, X, v_keys, x_keys
-from fgnav.ppk.lm import LmStatus, linearize, optimize
+from fgnav.ppk.lm import linearize, optimize, optimize_descending
 from fgnav.ppk.problem import Problem, ProblemOptions, build_problem, update
 from fgnav.ppk.problem.extra import estimates, header_text
 from fgnav.ppk.problem.noise import resolve_noise_scale, with_noise_scale
@@ -39,10 +38,6 @@ from fgnav.ppk.solution import Method, Solution
 from fgnav.rig import Rig
 
 logger = logging.getLogger(__name__)
-
-STAGE1_CONTINUATIONS = 3
-"""Runs of ``lm.max_iterations`` more that the batch's first stage gets while it is still descending
-(the optimizer's own limit stays as it is for the noise estimation's and the windows' solves)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -90,14 +85,8 @@ def solve_batch(flight: Flight | FlightStreams, rig: Rig, options: BatchOptions 
     t3 = time.perf_counter()
     # the COLAMD ordering (``last`` eliminated last) comes from the optimizer's first linearization
     keep = opts.marginals  # the blocks keep their last evaluation for the marginals' linearization
-    res1 = optimize(graph, values, opts.lm, None, blocks, last_keys=last, forget=not keep)
-    for _ in range(STAGE1_CONTINUATIONS):
-        if res1.status is not LmStatus.MAX_ITERATIONS:
-            break
-        # still descending (a far initial heading takes many steps: the slowest crabbed in-air
-        # start needs 73): go on before judging
-        more = optimize(graph, res1.values, opts.lm, None, blocks, last_keys=last, forget=not keep)
-        res1 = dataclasses.replace(more, iterations=res1.iterations + more.iterations, initial_error=res1.initial_error)
+    # still descending (a far initial heading takes many steps): go on before judging
+    res1 = optimize_descending(graph, values, opts.lm, blocks, last_keys=last, forget=not keep)
     timings["optimize_stage1"] = time.perf_counter() - t3
     logger.info(
         "batch stage 1: %d nodes, %d iterations, cost %.4g -> %.4g (%.2f s)",

@@ -11,6 +11,7 @@ with a COLAMD ordering computed once.
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import logging
 import math
@@ -302,3 +303,38 @@ def optimize(
         seconds=time.perf_counter() - t0,
         history=tuple(history),
     )
+
+
+CONTINUATIONS = 3
+"""Runs of ``max_iterations`` more that :func:`optimize_descending` gives a solve still descending."""
+
+
+def optimize_descending(
+    graph: gtsam.NonlinearFactorGraph,
+    values: gtsam.Values,
+    params: LmParams | None = None,
+    blocks: Sequence[LinearizableBlock] = (),
+    *,
+    continuations: int = CONTINUATIONS,
+    last_keys: Sequence[int] = (),
+    forget: bool = True,
+) -> LmResult:
+    """:func:`optimize`, run ``continuations`` more times while it ends at its iteration limit.
+
+    A far initial estimate (a wrong initial heading, a poor start velocity) can take more steps
+    than the limit while the cost still falls: the slowest crabbed in-air start needs 73. Judging a
+    solution (a variance estimate, a robust reweighting) at such a point judges the optimizer.
+    """
+    res = optimize(graph, values, params, None, blocks, last_keys=last_keys, forget=forget)
+    for _ in range(continuations):
+        if res.status is not LmStatus.MAX_ITERATIONS:
+            break
+        more = optimize(graph, res.values, params, None, blocks, last_keys=last_keys, forget=forget)
+        res = dataclasses.replace(
+            more,
+            iterations=res.iterations + more.iterations,
+            initial_error=res.initial_error,
+            seconds=res.seconds + more.seconds,
+            history=res.history + more.history,
+        )
+    return res

@@ -44,7 +44,7 @@ import scipy.sparse.linalg as spla
 from fgnav._blas import single_threaded
 from fgnav._typing import FloatArray
 from fgnav.errors import SolverError
-from fgnav.ppk.lm import LmParams, optimize
+from fgnav.ppk.lm import LmParams, LmStatus, optimize_descending
 from fgnav.ppk.measurements import Measurements, correlated_inflation
 from fgnav.rig import Rig
 
@@ -562,8 +562,16 @@ def estimate_noise_scale(
         K = pb.n_nodes
         graph, blocks = pb.factors(0, K - 1, 0, K - 2, [], state)
         init = values if values is not None and values.size() == pb.full_values().size() else pb.full_values()
-        res = optimize(graph, init, base.lm, None, blocks)
+        # from the initial estimate the first solve may need more than the limit: the variance
+        # components are judged at a converged solution only (as the batch's first stage)
+        res = optimize_descending(graph, init, base.lm, blocks)
         values = res.values
+        if res.status is LmStatus.MAX_ITERATIONS:
+            notes.append(
+                f"noise scale: the solve of iteration {it} was still descending after {res.iterations} iterations; "
+                "the factors stay as they were"
+            )
+            break
         if base_comps is None:  # the components scale with the squared factors: preintegrate them once
             base_comps = {
                 g: np.array([np.asarray(p.preintMeasCov(), float) for p in v]).reshape(-1, 15, 15)
