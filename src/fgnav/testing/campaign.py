@@ -137,6 +137,12 @@ def _options_columns(*, columns: dict[str, str]) -> Any:
     return ImportOptions(columns=columns)
 
 
+def _options_local() -> Any:
+    from fgnav.io.raw import ImportOptions
+
+    return ImportOptions(local_origin=seeds.LOCAL_ORIGIN)
+
+
 def _read_flight(d: Path) -> Any:
     from fgnav.io import read_flight_csv
 
@@ -287,6 +293,24 @@ READERS: dict[str, ReaderSpec] = {
         ),
         (Target("m.csv", "text", TextLayout(text_cols=(1,))),),
         _IMU_ONLY,
+    ),
+    "csv local positions": ReaderSpec(
+        "csv local positions",
+        True,
+        lambda s, d: seeds.write_local_positions(s, d / "lp"),
+        _read_log("lp/imu.csv", "lp/pos.csv", options=_options_local),
+        (
+            "import",
+            "{d}/lp/imu.csv",
+            "{d}/lp/pos.csv",
+            "--local-origin",
+            ",".join(f"{v:g}" for v in seeds.LOCAL_ORIGIN),
+            "-o",
+            "{out}",
+        ),
+        (Target("lp/pos.csv", "text", TextLayout()), Target("lp/imu.csv", "text", TextLayout())),
+        # positions only: no sigma and no velocity columns to damage
+        tuple(f for f in _NO_TRACK if "sigma" not in f),
     ),
 }
 

@@ -237,6 +237,27 @@ MAPPED_COLUMNS = {
 """The column map of :func:`write_mapped_csv` (canonical -> file column)."""
 
 
+LOCAL_ORIGIN = (47.0, 8.0, 480.0)
+"""Geodetic origin of the local frame of :func:`write_local_positions` (near the seed's fixes)."""
+
+
+def write_local_positions(data: SeedData, folder: Path) -> tuple[Path, Path]:
+    """An IMU CSV and positions as local ``Time,X,Y,Z`` about :data:`LOCAL_ORIGIN`.
+
+    East, north, up, as gtsam's KITTI example data gives them (read with ``--local-origin``).
+    """
+    from fgnav.frames import geodetic2enu
+
+    folder.mkdir(parents=True, exist_ok=True)
+    ip, pp = folder / "imu.csv", folder / "pos.csv"
+    _csv(data.imu, ip)
+    g = data.gnss
+    enu = geodetic2enu(g["lat"].to_numpy(float), g["lon"].to_numpy(float), g["h"].to_numpy(float), LOCAL_ORIGIN)
+    pos = pd.DataFrame({"Time": g["t"].to_numpy(float), "X": enu[:, 0], "Y": enu[:, 1], "Z": enu[:, 2]})
+    pos.to_csv(pp, index=False, float_format="%.6f")
+    return ip, pp
+
+
 def write_mapped_csv(data: SeedData, path: Path) -> Path:
     """An IMU CSV with the user's own column names (read with ``--columns``, :data:`MAPPED_COLUMNS`)."""
     df = data.imu.rename(columns=MAPPED_COLUMNS)
