@@ -167,14 +167,19 @@ def fix_velocity(
     None when no such pair exists.
     """
     near = np.flatnonzero(np.abs(t_s - t0) <= max_span_s)
+    # mean |f|^2 over any span from one cumulative sum over the IMU samples near the start
+    lo, hi = np.searchsorted(imu.t_s, [t0 - max_span_s, t0 + max_span_s])
+    ti = imu.t_s[lo:hi]
+    cs = np.concatenate([[0.0], np.cumsum(np.sum(imu.accel_body[lo:hi] ** 2, axis=1))])
     best: tuple[float, Vec3, Vec3] | None = None
     for a in near[t_s[near] <= t0]:
         for b in near[(t_s[near] >= t0) & (near > a)]:
             span = float(t_s[b] - t_s[a])
             if not 0.0 < span <= max_span_s:
                 continue
-            m = (imu.t_s >= t_s[a]) & (imu.t_s <= t_s[b])
-            f2 = float(np.mean(np.sum(imu.accel_body[m] ** 2, axis=1))) if m.any() else gravity**2
+            i0 = int(np.searchsorted(ti, t_s[a], side="left"))
+            i1 = int(np.searchsorted(ti, t_s[b], side="right"))
+            f2 = float((cs[i1] - cs[i0]) / (i1 - i0)) if i1 > i0 else gravity**2
             a_h = max(min_accel, math.sqrt(max(f2 - gravity**2, 0.0)))
             lag = abs(0.5 * (t_s[a] + t_s[b]) - t0) + 0.5 * span
             sig = np.hypot(np.hypot(sigma_p[a], sigma_p[b]) / span, a_h * lag)
