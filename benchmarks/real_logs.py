@@ -10,8 +10,10 @@ in the file's comments), and the trajectory is compared with what the log itself
   ``fgnav export --rate`` gives it; ``--linear``: the keyframes interpolated, as before 2026-12-23);
 - its onboard attitude (ArduPilot ``ATT``, PX4 ``vehicle_attitude``, ROS ``Imu.orientation``, the DJI
   flight record's compass heading): median absolute roll/pitch/yaw difference;
-- for the RTKLIB drive (GNSS decimated to 1 Hz, three 20-30 s windows withheld) and the ansfl
-  segments (GNSS made from the flight record, 10 s gap): the withheld fixes / the flight record.
+- for the RTKLIB drive (GNSS decimated to 1 Hz, three 20-30 s windows withheld), the KITTI drive
+  of gtsam's example data (positions in a local frame, ``--local-origin``; three 30 s windows
+  withheld) and the ansfl segments (GNSS made from the flight record, 10 s gap): the withheld
+  fixes / the flight record.
 
 One table per log, one row per method: completes?, alignment source and sigma, attitude and
 position figures, noise scale factors (trajectory header ``noise_scale``). A method that fails is a
