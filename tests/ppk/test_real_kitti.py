@@ -54,3 +54,15 @@ def test_withheld_windows_by_the_default_method(kitti: Flight) -> None:
     assert 0.90 <= inside <= 1.0, inside
     # the frame is the file's: the rig's origin is the import's, so the ENU is its X, Y, Z
     np.testing.assert_allclose(tr.origin, (49.0, 8.4, 115.0))
+
+
+def test_an_implausible_gyro_factor_is_named(kitti: Flight) -> None:
+    """The drive's gyro factor (x40: two turns where the z rate misses 9 and 12 deg of the course) is a warning."""
+    from fgnav.ppk.batch import BatchOptions
+    from fgnav.ppk.problem.noise import estimate_noise_scale
+
+    ns = estimate_noise_scale(kitti.typed(), load_rig(RIG), BatchOptions())
+    # measured: gyro x40.5, accel x7.0 (below the x10 of a likely model error: not named)
+    assert 20.0 < ns.factors["gyro"] < 50.0, ns.factors
+    named = [n for n in ns.notes if "the IMU disagrees with the aiding" in n]
+    assert len(named) == 1 and named[0].startswith("noise scale: gyro x"), ns.notes

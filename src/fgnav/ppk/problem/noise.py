@@ -64,7 +64,8 @@ GNSS_GROUPS = ("gnss_pos", "gnss_up", "gnss_vel")
 NHC_GROUPS = ("nhc_lateral", "nhc_vertical")
 """The non-holonomic constraint's two components (``rig.nonholonomic.sigma``)."""
 SUSPECT_FACTOR = 10.0
-"""A GNSS factor above this is reported as a likely model error (time offset, lever arm), not noise."""
+"""A GNSS factor above this is reported as a likely model error (time offset, lever arm), not noise;
+so is an accelerometer or gyro white-noise factor (vibration, a clock, scale errors, damaged spans)."""
 MIN_FACTOR = 0.02
 MAX_FACTOR = 50.0
 """Bounds of an estimated sigma multiplier (beyond them the rig, or the data, is broken)."""
@@ -637,6 +638,15 @@ def estimate_noise_scale(
                 f"noise scale: {g} x{v:.1f}: the fixes disagree with the IMU far beyond their sigmas; a time "
                 "offset between the IMU and the GNSS (fgnav calib time) or a wrong lever arm or mounting would "
                 "do this"
+            )
+            logger.warning("%s", notes[-1])
+        elif g in ("accel", "gyro") and v > SUSPECT_FACTOR:
+            # a datasheet's white noise is rarely 10x off: the IMU model misses something the data holds
+            notes.append(
+                f"noise scale: {g} x{v:.1f}: the IMU disagrees with the aiding far beyond its stated noise; "
+                "vibration above the datasheet's, a time offset (fgnav calib time), scale or mounting errors, "
+                "or a few spans where the IMU record and the aiding disagree (the separation spans of combined) "
+                "would do this; the sigmas include it"
             )
             logger.warning("%s", notes[-1])
     if used < cut - 1.0:
