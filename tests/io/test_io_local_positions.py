@@ -93,3 +93,14 @@ def test_cli_import_with_local_origin(data: Path, tmp_path: Path) -> None:
     src = pd.read_csv(d / "KittiGps_converted.txt")
     enu = geodetic2enu(g["lat"].to_numpy(), g["lon"].to_numpy(), g["h"].to_numpy(), ORIGIN)
     assert np.max(np.abs(enu - src[["X", "Y", "Z"]].to_numpy())) < 1e-4  # the CSV's printed digits
+
+
+def test_an_origin_no_file_uses_is_said(data: Path) -> None:
+    fl = read_log(data / "gtsam_kitti" / "KittiEquivBiasedImu.txt", ImportOptions(local_origin=ORIGIN))
+    assert fl.gnss is None
+    assert any("--local-origin given, but no file holds positions as local x, y, z" in w for w in fl.meta["warnings"])
+    d = data / "gtsam_kitti"
+    used = read_log(
+        d / "KittiEquivBiasedImu.txt", ImportOptions(local_origin=ORIGIN), extra=[d / "KittiGps_converted.txt"]
+    )
+    assert not any("--local-origin" in w for w in used.meta["warnings"])
