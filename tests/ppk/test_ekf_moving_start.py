@@ -42,23 +42,23 @@ def test_fix_velocity_against_the_true_velocity(a: float, rng: np.random.Generat
     misses = 0
     for _ in range(200):
         t, p, s, imu = _drive(a, 8.0, rng)
-        for t0 in (1.0, 3.0):
-            out = fix_velocity(t, p, s, t0, imu, G)
+        for j in (0, 1, 3, 5):  # the first fix (one-sided), inner ones (central), the last (one-sided)
+            out = fix_velocity(t, p, s, j, imu, G)
             assert out is not None
             v, sig = out
-            truth = np.array([8.0 + a * t0, 0.0, 0.0])
+            truth = np.array([8.0 + a * t[j], 0.0, 0.0])
             # the sigma holds the fixes' noise over the span (0.14 m/s over 1 s) and the velocity
             # change within the span (at least 0.5 m/s^2 times the lag): honest or conservative
             misses += int(np.any(np.abs(v - truth) > 2 * sig))
             assert np.all(sig >= np.hypot(s[0], s[0]) / 2.0)
             assert np.all(sig < 3.0)
-    assert misses <= 0.05 * 400
+    assert misses <= 0.05 * 800
 
 
-def test_fix_velocity_needs_a_fix_on_each_side(rng: np.random.Generator) -> None:
+def test_fix_velocity_needs_a_neighbouring_fix(rng: np.random.Generator) -> None:
     t, p, s, imu = _drive(0.0, 8.0, rng)
-    assert fix_velocity(t, p, s, 10.0, imu, G) is None  # no fix after the start
-    assert fix_velocity(t[[0, 5]], p[[0, 5]], s[[0, 5]], 2.0, imu, G) is None  # 5 s apart: too far
+    assert fix_velocity(t[[0, 5]], p[[0, 5]], s[[0, 5]], 0, imu, G) is None  # 5 s apart: too far
+    assert fix_velocity(t[:1], p[:1], s[:1], 0, imu, G) is None  # a single fix
 
 
 def test_ekf_starts_on_the_moving_kitti_drive(shared_data: Path) -> None:
@@ -72,4 +72,6 @@ def test_ekf_starts_on_the_moving_kitti_drive(shared_data: Path) -> None:
     eh = np.hypot(*(p - enu[m, :2]).T)
     # measured: 0.16 m max over the first 35 s (140 m at 14 s before, every fix rejected 4-15 s)
     assert m.sum() >= 25 and eh.max() < 0.5, eh.max()
-    assert sol.diagnostics["gnss_pos_forced"] <= 3
+    # and no fix of those 35 s failed the gate (before: every one from 4.4 to 15.4 s)
+    rejected = np.asarray(sol.diagnostics["rejected_t_s"]["gnss_pos"], float)
+    assert not np.any(rejected < 35.0), rejected[:5]

@@ -39,6 +39,7 @@ from fgnav.ppk.align import align as align_alignment
 from fgnav.ppk.align.inputs import inputs_from_solver
 from fgnav.ppk.ekf_update import Block, GatedFilter, StreamGate, gnss_epoch_sigma, station_update
 from fgnav.ppk.imu import ImuSamples, NavEnvironment, pieces, prepare_imu
+from fgnav.ppk.initial import fix_differences
 from fgnav.ppk.measurements import Measurements, as_streams, collect
 from fgnav.ppk.problem import bias_prior_sigma, zupt_nodes
 from fgnav.ppk.problem.noise import NoiseScale, apply_noise_scale, check_factors, estimate_noise_scale, with_noise_scale
@@ -151,41 +152,29 @@ def fix_velocity(
     t_s: FloatArray,
     enu_p: Array3,
     sigma_p: Array3,
-    t0: float,
+    j: int,
     imu: ImuSamples,
     gravity: float,
-    max_span_s: float = 3.0,
     min_accel: float = 0.5,
 ) -> tuple[Vec3, Vec3] | None:
-    """Velocity at ``t0`` differenced from two position fixes around it, and its 1-sigma per axis.
+    """Velocity at fix ``j`` differenced from the fixes around it, and its 1-sigma per axis.
 
-    Of the pairs ``(a, b)`` with ``t_a <= t0 <= t_b`` no more than ``max_span_s`` apart, the one with
-    the smallest sigma is taken. The sigma holds the fixes' noise over the span and the velocity
-    change between ``t0`` and the span's samples, ``a_h * (|t_mid - t0| + span / 2)``, with the
-    horizontal acceleration ``a_h = sqrt(mean |f|^2 - g^2)`` of the IMU over the span (an
-    acceleration perpendicular to gravity adds ``a_h^2`` to ``|f|^2``), at least ``min_accel``.
-    None when no such pair exists.
+    The difference is the factor graphs' (:func:`fgnav.ppk.initial.fix_differences`, about 1 s). Its
+    sigma holds the two fixes' noise over the span and the velocity change between fix ``j`` and
+    the span, ``a_h * (|t_mid - t_j| + span / 2)``, with the IMU's horizontal acceleration over the
+    span ``a_h = sqrt(mean |f|^2 - g^2)`` (an acceleration perpendicular to gravity adds ``a_h^2``
+    to ``|f|^2``), at least ``min_accel``. None for an isolated fix.
     """
-    near = np.flatnonzero(np.abs(t_s - t0) <= max_span_s)
-    # mean |f|^2 over any span from one cumulative sum over the IMU samples near the start
-    lo, hi = np.searchsorted(imu.t_s, [t0 - max_span_s, t0 + max_span_s])
-    ti = imu.t_s[lo:hi]
-    cs = np.concatenate([[0.0], np.cumsum(np.sum(imu.accel_body[lo:hi] ** 2, axis=1))])
-    best: tuple[float, Vec3, Vec3] | None = None
-    for a in near[t_s[near] <= t0]:
-        for b in near[(t_s[near] >= t0) & (near > a)]:
-            span = float(t_s[b] - t_s[a])
-            if not 0.0 < span <= max_span_s:
-                continue
-            i0 = int(np.searchsorted(ti, t_s[a], side="left"))
-            i1 = int(np.searchsorted(ti, t_s[b], side="right"))
-            f2 = float((cs[i1] - cs[i0]) / (i1 - i0)) if i1 > i0 else gravity**2
-            a_h = max(min_accel, math.sqrt(max(f2 - gravity**2, 0.0)))
-            lag = abs(0.5 * (t_s[a] + t_s[b]) - t0) + 0.5 * span
-            sig = np.hypot(np.hypot(sigma_p[a], sigma_p[b]) / span, a_h * lag)
-            if best is None or float(np.max(sig)) < best[0]:
-                best = (float(np.max(sig)), (enu_p[b] - enu_p[a]) / span, sig)
-    return None if best is None else (best[1], best[2])
+    v, a_of, b_of = fix_differences(t_s, enu_p)
+    a, b = int(a_of[j]), int(b_of[j])
+    if a < 0:
+        return None
+    span = float(t_s[b] - t_s[a])
+    f = imu.accel_body[np.searchsorted(imu.t_s, t_s[a]) : np.searchsorted(imu.t_s, t_s[b], side="right")]
+    f2 = float(np.mean(np.sum(f**2, axis=1))) if len(f) else gravity**2
+    a_h = max(min_accel, math.sqrt(max(f2 - gravity**2, 0.0)))
+    lag = abs(0.5 * (t_s[a] + t_s[b]) - t_s[j]) + 0.5 * span
+    return v[j], np.hypot(np.hypot(sigma_p[a], sigma_p[b]) / span, a_h * lag)
 
 
 def _initial(
@@ -211,7 +200,7 @@ def _initial(
     sig_v = np.full(3, opts.initial_velocity_sigma)
     v0 = np.zeros(3)
     if g.enu_v is None:  # a moving start without GNSS velocity: the fixes around it, differenced
-        diff = fix_velocity(g.t_s, g.enu_p, gnss_epoch_sigma(g), t0, imu, env.gravity)
+        diff = fix_velocity(g.t_s, g.enu_p, gnss_epoch_sigma(g), j0, imu, env.gravity)
         if diff is not None:
             v0, sig_v = diff
     if g.enu_v is not None and g.sigma_v is not None:
