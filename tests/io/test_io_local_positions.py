@@ -89,6 +89,7 @@ def test_cli_import_with_local_origin(data: Path, tmp_path: Path) -> None:
     meta = yaml.safe_load((out / "flight.yaml").read_text(encoding="utf-8"))
     steps = " ".join(meta["streams"]["gnss"]["steps"])
     assert "east, north, up" in steps and "lat 49.00000000, lon 8.40000000, h 115.000 m" in steps
+    assert meta["local_origin"] == {"lat_deg": 49.0, "lon_deg": 8.4, "h_m": 115.0}
     g = pd.read_csv(out / "gnss.csv")
     src = pd.read_csv(d / "KittiGps_converted.txt")
     enu = geodetic2enu(g["lat"].to_numpy(), g["lon"].to_numpy(), g["h"].to_numpy(), ORIGIN)

@@ -16,7 +16,6 @@ from pathlib import Path
 from fgnav.errors import LogFormatError
 from fgnav.io.flight import Flight, read_flight_csv
 from fgnav.io.raw import ImportOptions, RawLog, Role
-from fgnav.io.text import LOCAL_NOTE
 from fgnav.rig import Rig
 
 RawReader = Callable[[Path, ImportOptions], RawLog]
@@ -181,7 +180,7 @@ def read_log(
         return read_flight_csv(path)
     opts = options or ImportOptions()
     raw = merge_raw([read_raw(p, opts) for p in [path, *map(Path, extra)]])
-    if opts.local_origin is not None and not any(n.startswith(LOCAL_NOTE) for s in raw.streams for n in s.notes):
+    if opts.local_origin is not None and "local_origin" not in raw.extra:
         # an option that changed nothing is said, not dropped silently
         raw.warnings.append("--local-origin given, but no file holds positions as local x, y, z; it was not used")
     return normalize(raw, opts, gnss_defaults=rig.gnss if rig is not None else None)

@@ -71,8 +71,6 @@ _IMU = ("ax", "ay", "az", "wx", "wy", "wz")
 _GNSS = ("lat", "lon", "h")
 _LOCAL = ("x", "y", "z")
 _TRACK = ("range", "azimuth", "elevation")
-LOCAL_NOTE = "positions x, y, z taken as east, north, up"
-"""How the provenance note of positions read in a local frame begins."""
 
 
 def _key(name: str) -> str:
@@ -193,7 +191,7 @@ def read_text_log(path: Path, opts: ImportOptions) -> RawLog:
         if role is Role.GNSS and origin is not None:
             out = _local_to_geodetic(out, origin)
             notes.append(
-                f"{LOCAL_NOTE} [m] of a local frame with origin "
+                f"positions x, y, z taken as east, north, up [m] of a local frame with origin "
                 f"lat {origin[0]:.8f}, lon {origin[1]:.8f}, h {origin[2]:.3f} m; converted to WGS84 (pymap3d)"
             )
         if role is Role.GNSS and "h" in cols and "sea" in cols["h"].lower():
@@ -218,6 +216,9 @@ def read_text_log(path: Path, opts: ImportOptions) -> RawLog:
         time_scale="file",
         streams=streams,
         topics=[TopicInfo(path.name, "csv", stamp, streams[0].role)],
+        extra={}
+        if origin is None
+        else {"local_origin": {"lat_deg": origin[0], "lon_deg": origin[1], "h_m": origin[2]}},
     )
 
 
