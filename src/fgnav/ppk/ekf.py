@@ -37,9 +37,9 @@ from fgnav.models.station import channel_jacobian
 from fgnav.ppk.align import Alignment, propagate_attitude
 from fgnav.ppk.align import align as align_alignment
 from fgnav.ppk.align.inputs import inputs_from_solver
+from fgnav.ppk.differencing import fix_differences
 from fgnav.ppk.ekf_update import Block, GatedFilter, StreamGate, gnss_epoch_sigma, station_update
 from fgnav.ppk.imu import ImuSamples, NavEnvironment, pieces, prepare_imu
-from fgnav.ppk.initial import fix_differences
 from fgnav.ppk.measurements import Measurements, as_streams, collect
 from fgnav.ppk.problem import bias_prior_sigma, zupt_nodes
 from fgnav.ppk.problem.noise import NoiseScale, apply_noise_scale, check_factors, estimate_noise_scale, with_noise_scale
@@ -159,7 +159,7 @@ def fix_velocity(
 ) -> tuple[Vec3, Vec3] | None:
     """Velocity at fix ``j`` differenced from the fixes around it, and its 1-sigma per axis.
 
-    The difference is the factor graphs' (:func:`fgnav.ppk.initial.fix_differences`, about 1 s). Its
+    The difference is the factor graphs' (:func:`fgnav.ppk.differencing.fix_differences`, about 1 s). Its
     sigma holds the two fixes' noise over the span and the velocity change between fix ``j`` and
     the span, ``a_h * (|t_mid - t_j| + span / 2)``, with the IMU's horizontal acceleration over the
     span ``a_h = sqrt(mean |f|^2 - g^2)`` (an acceleration perpendicular to gravity adds ``a_h^2``

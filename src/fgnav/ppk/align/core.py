@@ -48,6 +48,7 @@ from fgnav.ppk.align.sources import (
     with_yaw,
 )
 from fgnav.ppk.align.still import rest_segments, static_log
+from fgnav.ppk.differencing import fix_velocities
 
 logger = logging.getLogger(__name__)
 
@@ -58,7 +59,7 @@ def _gnss_velocity_or_gradient(inp: AlignmentInputs) -> np.ndarray | None:
     if inp.gnss_enu_v is not None:
         return inp.gnss_enu_v
     if inp.gnss_enu_p is not None and len(inp.gnss_t_s) > 2:
-        return np.gradient(inp.gnss_enu_p, inp.gnss_t_s, axis=0)
+        return fix_velocities(inp.gnss_t_s, inp.gnss_enu_p)  # NaN at an isolated fix: not slow, not used
     return None
 
 

@@ -10,6 +10,7 @@ import numpy as np
 
 from fgnav.ppk.align.model import AlignmentHints, AlignmentInputs
 from fgnav.ppk.align.still import rest_segments, static_log
+from fgnav.ppk.differencing import fix_velocities
 
 if TYPE_CHECKING:
     from fgnav.ppk.imu import ImuSamples, NavEnvironment
@@ -64,7 +65,7 @@ def zupt_segments(imu: ImuSamples, rig: Rig, meas: Measurements) -> tuple[list[t
     if g is not None and len(g.t_s) > 1:
         gt, gp = g.t_s, g.enu_p
         gs = g.sigma_white if g.sigma_white is not None else g.sigma_p
-        gv = g.enu_v if g.enu_v is not None else np.gradient(g.enu_p, g.t_s, axis=0)
+        gv = g.enu_v if g.enu_v is not None else fix_velocities(g.t_s, g.enu_p)
     segs = rest_segments(
         imu.t_s,
         imu.accel_body,

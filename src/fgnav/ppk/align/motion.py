@@ -45,6 +45,7 @@ import numpy as np
 from fgnav._typing import Array3, FloatArray, Mat3, Vec3
 from fgnav.frames import exp_so3, prefix_products, skew_rows
 from fgnav.ppk.align.model import DEG, AlignmentInputs, AlignOptions
+from fgnav.ppk.differencing import fix_differences
 
 
 @dataclass(frozen=True)
@@ -173,21 +174,22 @@ def _gnss_velocity(inp: AlignmentInputs, interval_s: float) -> tuple[FloatArray,
         g = _grid(t, interval_s)
         sv = inp.gnss_sigma_v[ok] if inp.gnss_sigma_v is not None else np.full((len(t), 3), 0.1)
         return t[g], v[ok][g], np.mean(sv[g] ** 2, axis=1)
-    # no velocity: central differences of the positions on a coarser grid
+    # no velocity: differences of the positions on a coarser grid, by the factor graphs' rule
+    # (fgnav.ppk.differencing.fix_differences): central over the grid neighbours, one-sided at the edge of
+    # a GNSS gap (np.gradient there took the one-sided difference, but the variance of the span
+    # across the gap: 1000x too small beside a 60 s gap), an isolated epoch dropped
     p = inp.gnss_enu_p[ok]
     sp = inp.gnss_sigma_p[ok] if inp.gnss_sigma_p is not None else np.full((len(t), 3), 3.0)
     g = _grid(t, max(interval_s, 2.0))
     if len(g) < 4:
         return None
     tg, pg, sg = t[g], p[g], np.mean(sp[g] ** 2, axis=1)
-    vg = np.gradient(pg, tg, axis=0)
-    span = np.empty(len(tg))
-    span[1:-1] = tg[2:] - tg[:-2]
-    span[0], span[-1] = tg[1] - tg[0], tg[-1] - tg[-2]
-    var = np.empty(len(tg))
-    var[1:-1] = sg[2:] + sg[:-2]
-    var[0], var[-1] = sg[0] + sg[1], sg[-1] + sg[-2]
-    return tg, vg, var / span**2
+    vg, a, b = fix_differences(tg, pg, half_window_s=0.0, max_span_s=2.5 * float(np.median(np.diff(tg))))
+    keep = a >= 0
+    if keep.sum() < 4:
+        return None
+    var = (sg[a[keep]] + sg[b[keep]]) / (tg[b[keep]] - tg[a[keep]]) ** 2
+    return tg[keep], vg[keep], var
 
 
 @dataclass(frozen=True)
