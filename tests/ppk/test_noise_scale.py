@@ -265,3 +265,25 @@ def test_flight_ending_in_a_long_gnss_outage_keeps_the_imu_factor_near_one() -> 
     for g in ("accel", "gnss_pos", "gnss_vel"):
         assert ns.factors[g] == pytest.approx(1.0, abs=0.12), (g, ns.factors[g])
     assert any("after the last position aiding" in n for n in ns.notes)
+
+
+def test_a_solve_still_descending_keeps_the_factors(mf, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """Variance components judged at an unconverged solve judge the optimizer: the factors stay.
+
+    The optimizer is held to one iteration without continuation (a flight whose solve needs more
+    than the continuations allow); with the rig 3x wrong the factors would otherwise move
+    (``test_wrong_noise_is_recovered``).
+    """
+    import fgnav.ppk.problem.noise as noise
+    from fgnav.ppk.lm import LmParams
+
+    real = noise.optimize_descending
+
+    def one_step(graph, values, params=None, blocks=(), **kw):  # type: ignore[no-untyped-def]
+        return real(graph, values, dataclasses.replace(params or LmParams(), max_iterations=1), blocks, continuations=0)
+
+    monkeypatch.setattr(noise, "optimize_descending", one_step)
+    ns = estimate_noise_scale(mf.flight.typed(), wrong_rig(mf.rig, 3.0), BatchOptions())
+    assert set(ns.factors.values()) == {1.0}, ns.factors
+    assert not ns.converged
+    assert any("still descending" in n for n in ns.notes), ns.notes
