@@ -259,7 +259,9 @@ def _attitude_z(truth: object, tr: object, w: np.ndarray) -> tuple[float, float,
     return tuple(float(v) for v in np.sqrt(np.mean((e / sig[w]) ** 2, axis=0)))  # type: ignore[return-value]
 
 
-def run_scenario(sc: Scenario, seed: int, methods: Sequence[str] = ("combined", "batch")) -> list[FaultRow]:
+def run_scenario(
+    sc: Scenario, seed: int, methods: Sequence[str] = ("combined", "batch"), bias_walk: bool = False
+) -> list[FaultRow]:
     from fgnav import ppk
     from fgnav.sim.paper import PaperScenario, simulate_paper_flight
 
@@ -274,6 +276,7 @@ def run_scenario(sc: Scenario, seed: int, methods: Sequence[str] = ("combined", 
             faults=sc.faults,
             clock_offsets_s=sc.clock_offsets_s,
             rig_knows_clock_offsets=sc.rig_knows_clock_offsets,
+            bias_walk=bias_walk,
         )
     )
     rows = []
@@ -370,6 +373,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--seeds", type=int, default=1, help="fault scenarios: seeds seed..seed+N-1, the windows pooled (one row each)"
     )
     ap.add_argument("--methods", nargs="+", default=["combined", "batch"], choices=["combined", "batch"])
+    ap.add_argument(
+        "--bias-walk",
+        action="store_true",
+        help="fault scenarios: the simulated IMU biases walk as the rig declares (PaperScenario.bias_walk)",
+    )
     ap.add_argument("--details", action="store_true", help="list every failing case")
     ap.add_argument("--markdown", type=Path, default=None, help="also write the report here")
     args = ap.parse_args(argv)
@@ -392,7 +400,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         for sc in SCENARIOS:
             if args.scenarios and not any(sc.name.startswith(p) for p in args.scenarios):
                 continue
-            runs = [run_scenario(sc, args.seed + k, args.methods) for k in range(args.seeds)]
+            runs = [run_scenario(sc, args.seed + k, args.methods, args.bias_walk) for k in range(args.seeds)]
             new = [
                 pooled([r[i] for r in runs], args.seeds) if args.seeds > 1 else runs[0][i] for i in range(len(runs[0]))
             ]

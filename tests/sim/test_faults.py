@@ -96,3 +96,28 @@ def test_clock_offsets_shift_stamps_and_the_rig_may_know_them(clean) -> None:  #
     assert sim.rig.gnss.time_offset_s == 0.0
     knows = simulate_paper_flight(dataclasses.replace(BASE, clock_offsets_s=offsets, rig_knows_clock_offsets=True))
     assert knows.rig.gnss.time_offset_s == -0.05 and knows.rig.station("radar1").time_offset_s == 0.1
+
+
+def test_bias_walk_is_a_random_walk_of_the_declared_density() -> None:
+    """``bias_walk``: the raw IMU differs from the flight without it by the walks alone (through the
+    Tables 1-2 intrinsics: within 2 % of the identity), the increments of their 10 s means have the
+    variance of a Wiener process of the density the rig declares (``2/3 rw^2 10 s`` for adjacent
+    means), and nothing else of the flight changes."""
+    import dataclasses
+
+    base = dataclasses.replace(BASE, duration_s=600.0, laser=False, radar=False)
+    clean = simulate_paper_flight(base)
+    walked = simulate_paper_flight(dataclasses.replace(base, bias_walk=True))
+    assert walked.flight.gnss.equals(clean.flight.gnss)
+    assert walked.flight.imu["t"].equals(clean.flight.imu["t"])
+    assert "bias_walk=True" in walked.flight.meta["scenario"]
+    assert "bias_walk" not in clean.flight.meta["scenario"]  # the text of earlier flights is unchanged
+    t = clean.flight.imu["t"].to_numpy()
+    step = int(round(10.0 / float(np.median(np.diff(t)))))
+    for cols, rw in ((["wx", "wy", "wz"], base.gyro_bias_rw), (["ax", "ay", "az"], base.accel_bias_rw)):
+        d = walked.flight.imu[cols].to_numpy() - clean.flight.imu[cols].to_numpy()
+        m = d[: len(d) // step * step].reshape(-1, step, 3).mean(axis=1)  # 10 s means
+        ratio = float(np.mean(np.diff(m, axis=0) ** 2)) / (2.0 / 3.0 * rw**2 * 10.0)
+        assert 0.7 < ratio < 1.3, (cols, ratio)  # 177 increments: about 11 % sampling
+        # the walks start at zero: the first second is the flight without them
+        assert np.abs(d[:100]).max() < 5 * rw

@@ -78,6 +78,9 @@ def simulate() -> None:
     "--imu-saturation", multiple=True, metavar="START:LENGTH", help="Vibration shock clipped by the accelerometer."
 )
 @click.option("--rig-knows-offsets", is_flag=True, help="The rig's time_offset_s undo the --clock-offset values.")
+@click.option(
+    "--bias-walk", is_flag=True, help="The IMU biases also walk as the rig's random walks declare (docs/robustness.md)."
+)
 @click.option("--no-laser", is_flag=True, help="No laser station.")
 @click.option("--no-radar", is_flag=True, help="No radar station.")
 @click.option(
@@ -116,6 +119,7 @@ def paper(
     imu_duplicates: float,
     imu_saturation: tuple[str, ...],
     rig_knows_offsets: bool,
+    bias_walk: bool,
     no_laser: bool,
     no_radar: bool,
     leftovers_seed: int | None,
@@ -152,6 +156,7 @@ def paper(
         radar=not no_radar,
         clock_offsets_s=_clock(clock_offset),
         rig_knows_clock_offsets=rig_knows_offsets,
+        bias_walk=bias_walk,
         faults=SensorFaults(
             aiding_outages=_windows(aiding_outage, "--aiding-outage"),
             gnss_jumps=_windows3(gnss_jump, "--gnss-jump"),

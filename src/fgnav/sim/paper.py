@@ -96,8 +96,11 @@ class PaperScenario:
             Gauss-Markov component.
         correlation_time_s: its correlation time [s].
         accel_bias_rw: accelerometer bias random walk the rig declares [m/s^2/sqrt(s)] (the
-            simulated biases are constant; this is the solver's process-noise model).
+            solver's process-noise model; the simulated biases are constant unless ``bias_walk``).
         gyro_bias_rw: gyro bias random walk the rig declares [rad/s/sqrt(s)].
+        bias_walk: the simulated biases also walk as the rig declares (``accel_bias_rw``,
+            ``gyro_bias_rw``, from their own random stream, so the rest of the flight stays the
+            same): the truth then holds the process the solvers model (``docs/robustness.md``).
         faults: sensor faults with ground-truth labels (:mod:`fgnav.sim.faults`).
     """
 
@@ -126,6 +129,7 @@ class PaperScenario:
     radar_sigma_angle_deg: float = 0.3
     accel_bias_rw: float = 2.0e-5
     gyro_bias_rw: float = 1.0e-6
+    bias_walk: bool = False
     extra_stations: tuple[Station, ...] = field(default=())
     clock_offsets_s: tuple[tuple[str, float], ...] = ()
     """(sensor, offset [s]) pairs, sensor ``gnss`` or a station id: that sensor's stamps read
@@ -293,6 +297,12 @@ def simulate_paper_flight(scenario: PaperScenario | None = None) -> SimulatedFli
     frng = np.random.default_rng([sc.seed, 16])  # faults draw from their own stream: the clean data stay the same
     gyro_meas = truth.gyro_body + gyro_bias + rng.normal(0, gyro_nd / math.sqrt(dt), (n, 3))
     accel_meas = truth.accel_body + accel_bias + rng.normal(0, accel_nd / math.sqrt(dt), (n, 3))
+    if sc.bias_walk:  # Wiener processes from 0 at the start, on top of the constants
+        wrng = np.random.default_rng([sc.seed, 17])
+        gyro_walk = np.cumsum(wrng.normal(0, sc.gyro_bias_rw * math.sqrt(dt), (n, 3)), axis=0)
+        accel_walk = np.cumsum(wrng.normal(0, sc.accel_bias_rw * math.sqrt(dt), (n, 3)), axis=0)
+        gyro_meas = gyro_meas + gyro_walk
+        accel_meas = accel_meas + accel_walk
     if fl.imu_saturation:
         accel_meas = accel_meas + vibration_shock(t, fl.imu_saturation, frng)
     gyro_raw = imu_raw(gyro_meas, misalignment=TABLE2_GYRO.misalignment, scale=TABLE2_GYRO.scale, bias=TABLE2_GYRO.bias)
@@ -506,6 +516,7 @@ def simulate_paper_flight(scenario: PaperScenario | None = None) -> SimulatedFli
     info: dict[str, object] = {
         "gyro_bias": gyro_bias,
         "accel_bias": accel_bias,
+        **({"gyro_bias_walk": gyro_walk, "accel_bias_walk": accel_walk} if sc.bias_walk else {}),
         "gravity": g,
         "gnss_gross_t": t[gi][gross_idx].tolist(),
         "faulty": faulty_rows,
@@ -520,6 +531,8 @@ SIM_EPOCH_GPST_NS = int(np.datetime64("2024-06-01T00:00:00", "ns").astype(np.int
 def _scenario_text(sc: PaperScenario) -> str:
     d = dataclasses.asdict(sc)
     d.pop("extra_stations")
+    if not d["bias_walk"]:  # the text of the flights simulated before the option stays as it was
+        d.pop("bias_walk")
     faults = d.pop("faults")
     d.update({k: v for k, v in faults.items() if v != getattr(SensorFaults(), k)})
     return ", ".join(f"{k}={v}" for k, v in d.items())
