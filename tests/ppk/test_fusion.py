@@ -330,3 +330,42 @@ def test_a_gnss_fit_that_does_not_decide_leaves_the_choice_to_the_covariance() -
     assert side == 1 and why.startswith("smaller covariance") and "not decisive" in why
     misfit = dataclasses.replace(fw, gnss_nis=np.full(len(t), 0.85 * NIS_DECISIVE * 1.01))
     assert _choose(misfit, bw, 15, 19, t) == (-1, f"GNSS NIS 0.85 vs {0.85 * NIS_DECISIVE * 1.01:.2f}")
+
+
+def test_an_unaided_span_without_evidence_keeps_the_fused_estimate_with_a_wider_covariance(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    """Inside a GNSS outage (no position aiding at all) the passes separate by 2 m with 0.3 m
+    sigmas each (NIS 22 against the 3-sigma 14.2) and the fixes near the span fit both: nothing
+    says which pass is wrong. Taking one pass's fixed-lag estimate there dropped the other's
+    information (a 600 s outage, paper flight seed 2053 with walking biases: 1021 m off against the
+    fused 182 m). The fused mean stays, its covariance inflated until the separation is inside 3
+    sigma; the span is flagged and named. With aiding in the span the pass choice is unchanged."""
+    from fgnav.ppk.fusion import separation_threshold
+
+    t = np.arange(95.0, 166.0)
+    n = len(t)
+    R = np.tile(np.eye(3), (n, 1, 1))
+    pf = np.zeros((n, 3))
+    pb = np.zeros((n, 3))
+    inside = (t >= 110.0) & (t <= 150.0)
+    pb[inside, 0] = 2.0
+    fw = _pass(t, R, pf, 0.3, backward=False)
+    bw = _pass(t, R, pb, 0.3, backward=True)
+    with caplog.at_level("WARNING", logger="fgnav.ppk.fusion"):
+        traj = fuse_passes(fw, bw)
+    np.testing.assert_array_equal(traj.extra["sep_flag"], inside.astype(float))
+    np.testing.assert_array_equal(traj.extra["fused_from"], 0.0)
+    np.testing.assert_array_equal(traj.extra["aided"][inside], 0.0)
+    np.testing.assert_allclose(traj.enu_p[inside, 0], 1.0)  # the fused mean, not a pass
+    k = (2.0**2 / (2 * 0.3**2)) / separation_threshold(3.0)  # the position NIS over its threshold
+    assert traj.sigma_p is not None
+    np.testing.assert_allclose(traj.sigma_p[inside, 0], math.sqrt(0.3**2 / 2 * k), rtol=1e-6)
+    np.testing.assert_allclose(traj.sigma_p[~inside, 0], 0.3 / math.sqrt(2.0), rtol=1e-6)
+    assert "110.0-150.0 s (41 keyframes)" in caplog.text and "kept the fused estimate" in caplog.text
+    # with a station aiding through the span, the pass with the smaller covariance is taken as before
+    everywhere = np.arange(90.0, 170.0, 0.5)
+    fw_a, bw_a = (dataclasses.replace(x, aiding_t_s=everywhere) for x in (fw, bw))
+    traj = fuse_passes(fw_a, bw_a)
+    np.testing.assert_array_equal(traj.extra["fused_from"][inside], 1.0)
+    np.testing.assert_allclose(traj.enu_p[inside, 0], 0.0)

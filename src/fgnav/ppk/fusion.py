@@ -538,6 +538,18 @@ def _beyond(nis: tuple[FloatArray, FloatArray, FloatArray], sigmas: float) -> np
         return (nis[0] > thr3) | (nis[1] > thr3) | (nis[2] > thr_all)
 
 
+def _excess(nis: tuple[FloatArray, FloatArray, FloatArray], sl: slice, sigmas: float) -> FloatArray:
+    """Per keyframe of ``sl``, the covariance factor (at least 1) that brings the separations within ``sigmas``.
+
+    The factor multiplies both passes' covariances; every NIS of :func:`separation_nis` scales as its
+    inverse.
+    """
+    thr3, thr_all = separation_threshold(sigmas), separation_threshold(sigmas, STATE_DIM)
+    r = np.column_stack([nis[0][sl] / thr3, nis[1][sl] / thr3, nis[2][sl] / thr_all])
+    out: FloatArray = np.maximum(np.nan_to_num(r, nan=1.0).max(axis=1), 1.0)
+    return out
+
+
 def linear_range(r: PassResult, sigmas: float) -> np.ndarray:
     """(K,) whether a pass's causal estimate is within ``sigmas`` of its own fixed-lag estimate.
 
@@ -606,7 +618,8 @@ class SeparationSpan:
         max_nis_att: largest squared normalized attitude separation.
         max_sep_m: largest position separation [m].
         max_sep_att_deg: largest attitude separation [deg].
-        taken: ``forward`` or ``backward``: the pass the output takes there.
+        taken: ``forward`` or ``backward``: the pass the output takes there; ``fused``: the fused
+            estimate kept with its covariance inflated (an unaided span, :func:`fuse_passes`).
         reason: why.
     """
 
@@ -625,7 +638,11 @@ class SeparationSpan:
         return (
             f"{self.t0_s:.1f}-{self.t1_s:.1f} s ({self.nodes} keyframes): separation up to {self.max_sep_m:.3f} m "
             f"/ {self.max_sep_att_deg:.2f} deg (NIS {self.max_nis_p:.0f} / {self.max_nis_att:.0f}), "
-            f"took the {self.taken} pass ({self.reason})"
+            + (
+                f"kept the fused estimate ({self.reason})"
+                if self.taken == "fused"
+                else f"took the {self.taken} pass ({self.reason})"
+            )
         )
 
 
@@ -697,15 +714,30 @@ def fuse_passes(fw: PassResult, bw: PassResult, opts: FusionOptions | None = Non
         cov[sl] = pr.lagged.cov[sl] if np.isfinite(pr.lagged.cov[sl]).all() else pr.filtered.cov[sl]
         bias[sl] = pr.lagged.bias[sl]
         src[sl] = side
+    a_f, a_b = outage_clocks(t, fw.aiding_t_s, o.max_gap_s)
+    aided = (a_f == 0) & (a_b == 0)
     for lo, hi in spans(flag):
         side, why = _choose(fw, bw, lo, hi, t)
-        pr = fw if side > 0 else bw
         sl = slice(lo, hi + 1)
-        x = pr.lagged
-        R[sl], p[sl], v[sl] = x.states.enu_R_body[sl], x.states.enu_p[sl], x.states.enu_v[sl]
-        cov[sl] = x.cov[sl] if np.isfinite(x.cov[sl]).all() else pr.filtered.cov[sl]
-        bias[sl] = x.bias[sl]
-        src[sl] = side
+        taken = "forward" if side > 0 else "backward"
+        if why.startswith("smaller covariance") and not aided[sl].any() and not single[sl].any():
+            # no position aiding in the span and no evidence against either pass (both windows
+            # passed their checks, no GNSS fit near it decides): both passes dead-reckon, and a
+            # separation beyond their sigmas says their covariances understate the drift, not
+            # which of them is wrong. One pass's fixed-lag estimate there drops the other's
+            # information (a 600 s GNSS outage: 1021 m off against the fused 182 m); the fused
+            # estimate is kept, with both covariances inflated until the separation is inside
+            # ``separation_sigma`` (the same factor on both leaves the fused mean as it is)
+            k = _excess(nis, sl, o.separation_sigma)
+            cov[sl] = fused.cov[sl] * k[:, None, None]
+            taken, why = "fused", f"no aiding in the span, neither pass shown wrong: covariance x{k.max():.2f}"
+        else:
+            pr = fw if side > 0 else bw
+            x = pr.lagged
+            R[sl], p[sl], v[sl] = x.states.enu_R_body[sl], x.states.enu_p[sl], x.states.enu_v[sl]
+            cov[sl] = x.cov[sl] if np.isfinite(x.cov[sl]).all() else pr.filtered.cov[sl]
+            bias[sl] = x.bias[sl]
+            src[sl] = side
         found.append(
             SeparationSpan(
                 t0_s=float(t[lo]),
@@ -715,7 +747,7 @@ def fuse_passes(fw: PassResult, bw: PassResult, opts: FusionOptions | None = Non
                 max_nis_att=float(np.nanmax(np.append(nis_att[sl], 0.0))),
                 max_sep_m=float(np.linalg.norm(delta[sl, 3:6], axis=1).max()),
                 max_sep_att_deg=float(np.degrees(np.linalg.norm(delta[sl, :3], axis=1).max())),
-                taken="forward" if side > 0 else "backward",
+                taken=taken,
                 reason=why,
             )
         )
@@ -750,8 +782,7 @@ def fuse_passes(fw: PassResult, bw: PassResult, opts: FusionOptions | None = Non
     extra["fused_from"] = src.astype(float)
     g_f, g_b = outage_clocks(t, fw.gnss_t_s, o.max_gap_s)
     extra["gnss_available"] = ((g_f == 0) & (g_b == 0)).astype(float)
-    a_f, a_b = outage_clocks(t, fw.aiding_t_s, o.max_gap_s)
-    extra["aided"] = ((a_f == 0) & (a_b == 0)).astype(float)
+    extra["aided"] = aided.astype(float)
     extra["outage_fwd_s"] = np.where(np.isfinite(tau_f), tau_f, -1.0)
     extra["outage_bwd_s"] = np.where(np.isfinite(tau_b), tau_b, -1.0)
     extra["w_forward"] = np.asarray(w_f, float)
