@@ -302,6 +302,7 @@ class Row:
     max_sigma_h: float | None = None
     yaw_course: float | None = None
     gap_check: str = "-"
+    lost_aiding: bool = False
 
 
 def _interp_R(t_ref: np.ndarray, R_ref: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -469,6 +470,7 @@ def run(case: Case, method: str, tmp: Path, extra: list[str]) -> Row:
         noise_scale=str(tr.meta.get("noise_scale", "-")),
         max_sigma_h=sc.get("max_sigma_h"),  # type: ignore[arg-type]
         yaw_course=sc.get("course"),  # type: ignore[arg-type]
+        lost_aiding="lost its aiding" in notes,
     )
 
 
@@ -509,8 +511,9 @@ def table(case: Case, rows: list[Row]) -> str:
         p = "-" if r.pos_mean_max is None else f"{r.pos_mean_max[0]:.3f} / {r.pos_mean_max[1]:.3f}"
         ins = "-" if r.inside_2s is None else f"{100 * r.inside_2s:.0f} %"
         sh = "-" if r.max_sigma_h is None else f"{r.max_sigma_h:.3f}"
+        done = "yes, lost aiding" if r.lost_aiding else "yes"  # the EKF's gate forced a stream back in
         lines.append(
-            f"| {r.method} | yes | {r.seconds:.0f} | {r.alignment} | {a} | {p} | {ins} | {sh} | {r.noise_scale} "
+            f"| {r.method} | {done} | {r.seconds:.0f} | {r.alignment} | {a} | {p} | {ins} | {sh} | {r.noise_scale} "
             f"| {r.gap_check} |"
         )
     return "\n".join(lines) + "\n"

@@ -328,6 +328,11 @@ def solve_ekf(flight: Flight | FlightStreams, rig: Rig, options: EkfOptions | No
     )
     timings["filter"] = time.perf_counter() - t2
     timings["total"] = time.perf_counter() - t_start
+    lost = lost_aiding(diag, opts.reopen_gate_s)
+    diag["lost_aiding"] = lost is not None
+    if lost is not None:
+        logger.warning("%s", lost)
+        align_notes = (*align_notes, lost)
     logger.info(
         "ekf: %d epochs in %.2f s; %s",
         len(nodes) - 1,
@@ -361,6 +366,33 @@ def solve_ekf(flight: Flight | FlightStreams, rig: Rig, options: EkfOptions | No
         },
     )
     return with_noise_scale(Solution(trajectory=traj, method=Method.EKF, timings_s=timings, diagnostics=diag), ns)
+
+
+def lost_aiding(diag: Mapping[str, Any], reopen_gate_s: float) -> str | None:
+    """One line naming the streams the gate had to force back in, or None.
+
+    A stream forced back in (``<stream>_forced``) rejected every measurement for ``reopen_gate_s``:
+    the filter's state and its aiding disagreed far beyond the filter's covariance for that long.
+    Either the state went wrong (its covariance then understates its error, before and after the
+    forced update) or the aiding was faulty for that long; the filter cannot tell which, and its
+    sigmas around those times are not to be trusted. An honest filter rejects about
+    ``1 - gate_probability`` of its measurements and is never forced.
+    """
+    parts = []
+    for key, n in diag.items():
+        if not key.endswith("_forced") or not n:
+            continue
+        name = key[: -len("_forced")]
+        used, rejected = int(diag.get(f"{name}_used", 0)), int(diag.get(f"{name}_rejected", 0))
+        parts.append(f"{name} {n} time(s) ({rejected} of {used + rejected} rejected)")
+    if not parts:
+        return None
+    return (
+        f"ekf: the filter lost its aiding: {', '.join(parts)} forced back in after rejecting every "
+        f"measurement for {reopen_gate_s:g} s; its sigmas understate its error around those times (a "
+        "wrong state the gate kept out, or faulty aiding); the factor-graph methods (combined, batch) "
+        "re-linearize the whole flight"
+    )
 
 
 @dataclass(frozen=True)

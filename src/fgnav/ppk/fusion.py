@@ -725,7 +725,7 @@ def fuse_passes(fw: PassResult, bw: PassResult, opts: FusionOptions | None = Non
             # passed their checks, no GNSS fit near it decides): both passes dead-reckon, and a
             # separation beyond their sigmas says their covariances understate the drift, not
             # which of them is wrong. One pass's fixed-lag estimate there drops the other's
-            # information (a 600 s GNSS outage: 1021 m off against the fused 182 m); the fused
+            # information (a 600 s GNSS outage: 1021 m off, the batch 182 m); the fused
             # estimate is kept, with both covariances inflated until the separation is inside
             # ``separation_sigma`` (the same factor on both leaves the fused mean as it is)
             k = _excess(nis, sl, o.separation_sigma)
