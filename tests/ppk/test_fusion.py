@@ -310,8 +310,8 @@ def test_choosing_a_pass_without_gnss_near_the_span_takes_the_smaller_covariance
     bw = dataclasses.replace(bw, gnss_nis=np.full(len(t), np.nan))
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        assert _choose(fw, bw, 5, 9, t) == (-1, "smaller covariance")
-        assert _choose(bw, fw, 5, 9, t) == (1, "smaller covariance")
+        assert _choose(fw, bw, 5, 9, t) == (-1, "smaller covariance", False)
+        assert _choose(bw, fw, 5, 9, t) == (1, "smaller covariance", False)
 
 
 def test_a_gnss_fit_that_does_not_decide_leaves_the_choice_to_the_covariance() -> None:
@@ -326,10 +326,10 @@ def test_a_gnss_fit_that_does_not_decide_leaves_the_choice_to_the_covariance() -
     p = np.zeros((len(t), 3))
     fw = dataclasses.replace(_pass(t, R, p, 0.1, backward=False), gnss_nis=np.full(len(t), 0.86))
     bw = dataclasses.replace(_pass(t, R, p, 2.0, backward=True), gnss_nis=np.full(len(t), 0.85))
-    side, why = _choose(fw, bw, 15, 19, t)
-    assert side == 1 and why.startswith("smaller covariance") and "not decisive" in why
+    side, why, evidence = _choose(fw, bw, 15, 19, t)
+    assert side == 1 and why.startswith("smaller covariance") and "not decisive" in why and not evidence
     misfit = dataclasses.replace(fw, gnss_nis=np.full(len(t), 0.85 * NIS_DECISIVE * 1.01))
-    assert _choose(misfit, bw, 15, 19, t) == (-1, f"GNSS NIS 0.85 vs {0.85 * NIS_DECISIVE * 1.01:.2f}")
+    assert _choose(misfit, bw, 15, 19, t) == (-1, f"GNSS NIS 0.85 vs {0.85 * NIS_DECISIVE * 1.01:.2f}", True)
 
 
 def test_an_unaided_span_without_evidence_keeps_the_fused_estimate_with_a_wider_covariance(

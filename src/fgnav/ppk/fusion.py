@@ -52,7 +52,7 @@ import logging
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -587,23 +587,42 @@ pass at its own first keyframes, the flight's end, 4.5 m off (clock-offset scena
 ``benchmarks/robustness.py``, seed 2044)."""
 
 
-def _choose(fw: PassResult, bw: PassResult, lo: int, hi: int, t: FloatArray, pad_s: float = 10.0) -> tuple[int, str]:
-    """Which pass to trust on keyframes ``lo..hi``: +1 forward, -1 backward, with the reason."""
+class Choice(NamedTuple):
+    """Which pass to trust on a span (:func:`_choose`).
+
+    Attributes:
+        side: +1 forward, -1 backward.
+        reason: why, for the log.
+        evidence: whether the data decided (a failed window check, a decisive GNSS fit); False when
+            the smaller causal covariance was taken because nothing else decides.
+    """
+
+    side: int
+    reason: str
+    evidence: bool
+
+
+def _choose(fw: PassResult, bw: PassResult, lo: int, hi: int, t: FloatArray, pad_s: float = 10.0) -> Choice:
+    """Which pass to trust on keyframes ``lo..hi``, with the reason and whether the data decided."""
     ok_f, ok_b = bool(fw.consistent[lo : hi + 1].all()), bool(bw.consistent[lo : hi + 1].all())
     if ok_f != ok_b:
         return (
-            (1, "the backward window failed its GNSS check")
+            Choice(1, "the backward window failed its GNSS check", True)
             if ok_f
-            else (-1, "the forward window failed its GNSS check")
+            else Choice(-1, "the forward window failed its GNSS check", True)
         )
     near = (t >= t[lo] - pad_s) & (t <= t[hi] + pad_s)
     s_f, s_b = _finite_mean(fw.gnss_nis[near]), _finite_mean(bw.gnss_nis[near])
     if np.isfinite(s_f) and np.isfinite(s_b) and max(s_f, s_b) > NIS_DECISIVE * min(s_f, s_b):
-        return (1, f"GNSS NIS {s_f:.2f} vs {s_b:.2f}") if s_f < s_b else (-1, f"GNSS NIS {s_b:.2f} vs {s_f:.2f}")
+        return (
+            Choice(1, f"GNSS NIS {s_f:.2f} vs {s_b:.2f}", True)
+            if s_f < s_b
+            else Choice(-1, f"GNSS NIS {s_b:.2f} vs {s_f:.2f}", True)
+        )
     tr_f = _finite_mean(np.einsum("nii->n", fw.causal.cov[lo : hi + 1, 3:6, 3:6]))
     tr_b = _finite_mean(np.einsum("nii->n", bw.causal.cov[lo : hi + 1, 3:6, 3:6]))
     why = "smaller covariance" + (f"; GNSS NIS {s_f:.2f} vs {s_b:.2f} not decisive" if np.isfinite(s_f + s_b) else "")
-    return (1, why) if not tr_b < tr_f else (-1, why)
+    return Choice(1 if not tr_b < tr_f else -1, why, False)
 
 
 @dataclass(frozen=True)
@@ -706,38 +725,36 @@ def fuse_passes(fw: PassResult, bw: PassResult, opts: FusionOptions | None = Non
     cov = fused.cov.copy()
     bias = fused.bias.copy()
     found: list[SeparationSpan] = []
-    for lo, hi in spans(single & ~flag):
-        side, _ = _choose(fw, bw, lo, hi, t)
+
+    def take(side: int, sl: slice) -> None:
+        # one pass's fixed-lag estimate with its own covariance on the keyframes ``sl``
         pr = fw if side > 0 else bw
-        sl = slice(lo, hi + 1)
-        R[sl], p[sl], v[sl] = pr.lagged.states.enu_R_body[sl], pr.lagged.states.enu_p[sl], pr.lagged.states.enu_v[sl]
-        cov[sl] = pr.lagged.cov[sl] if np.isfinite(pr.lagged.cov[sl]).all() else pr.filtered.cov[sl]
-        bias[sl] = pr.lagged.bias[sl]
+        x = pr.lagged
+        R[sl], p[sl], v[sl] = x.states.enu_R_body[sl], x.states.enu_p[sl], x.states.enu_v[sl]
+        cov[sl] = x.cov[sl] if np.isfinite(x.cov[sl]).all() else pr.filtered.cov[sl]
+        bias[sl] = x.bias[sl]
         src[sl] = side
+
+    for lo, hi in spans(single & ~flag):
+        take(_choose(fw, bw, lo, hi, t).side, slice(lo, hi + 1))
     a_f, a_b = outage_clocks(t, fw.aiding_t_s, o.max_gap_s)
     aided = (a_f == 0) & (a_b == 0)
     for lo, hi in spans(flag):
-        side, why = _choose(fw, bw, lo, hi, t)
+        side, why, evidence = _choose(fw, bw, lo, hi, t)
         sl = slice(lo, hi + 1)
         taken = "forward" if side > 0 else "backward"
-        if why.startswith("smaller covariance") and not aided[sl].any() and not single[sl].any():
-            # no position aiding in the span and no evidence against either pass (both windows
-            # passed their checks, no GNSS fit near it decides): both passes dead-reckon, and a
-            # separation beyond their sigmas says their covariances understate the drift, not
-            # which of them is wrong. One pass's fixed-lag estimate there drops the other's
-            # information (a 600 s GNSS outage: 1021 m off, the batch 182 m); the fused
+        if not evidence and not aided[sl].any() and not single[sl].any():
+            # no position aiding in the span and no evidence against either pass: both passes
+            # dead-reckon, and a separation beyond their sigmas says their covariances understate
+            # the drift, not which of them is wrong. One pass's fixed-lag estimate there drops the
+            # other's information (a 600 s GNSS outage: 1021 m off, the batch 182 m); the fused
             # estimate is kept, with both covariances inflated until the separation is inside
             # ``separation_sigma`` (the same factor on both leaves the fused mean as it is)
             k = _excess(nis, sl, o.separation_sigma)
             cov[sl] = fused.cov[sl] * k[:, None, None]
             taken, why = "fused", f"no aiding in the span, neither pass shown wrong: covariance x{k.max():.2f}"
         else:
-            pr = fw if side > 0 else bw
-            x = pr.lagged
-            R[sl], p[sl], v[sl] = x.states.enu_R_body[sl], x.states.enu_p[sl], x.states.enu_v[sl]
-            cov[sl] = x.cov[sl] if np.isfinite(x.cov[sl]).all() else pr.filtered.cov[sl]
-            bias[sl] = x.bias[sl]
-            src[sl] = side
+            take(side, sl)
         found.append(
             SeparationSpan(
                 t0_s=float(t[lo]),
