@@ -470,7 +470,7 @@ def run(case: Case, method: str, tmp: Path, extra: list[str]) -> Row:
         noise_scale=str(tr.meta.get("noise_scale", "-")),
         max_sigma_h=sc.get("max_sigma_h"),  # type: ignore[arg-type]
         yaw_course=sc.get("course"),  # type: ignore[arg-type]
-        lost_aiding="lost its aiding" in notes,
+        lost_aiding="lost_aiding" in tr.meta,
     )
 
 

@@ -40,6 +40,6 @@ def test_forced_fix_after_a_permanent_gnss_jump_recovers_the_filter() -> None:
     assert err[after].max() < 5.0, err[after].max()
     # the forced fix is named: the filter and its aiding disagreed for 10 s (here the aiding jumped)
     assert sol.diagnostics["gnss_pos_forced"] >= 1 and sol.diagnostics["lost_aiding"] is True
-    assert "ekf: the filter lost its aiding: gnss_pos" in tr.meta["notes"]
+    assert tr.meta["lost_aiding"].startswith("ekf: the filter lost its aiding: gnss_pos")
     clean = solve(mf.flight, mf.rig, method="ekf", options=EkfOptions(noise_estimation=False))
-    assert clean.diagnostics["lost_aiding"] is False and "lost its aiding" not in clean.trajectory.meta["notes"]
+    assert clean.diagnostics["lost_aiding"] is False and "lost_aiding" not in clean.trajectory.meta

@@ -332,7 +332,6 @@ def solve_ekf(flight: Flight | FlightStreams, rig: Rig, options: EkfOptions | No
     diag["lost_aiding"] = lost is not None
     if lost is not None:
         logger.warning("%s", lost)
-        align_notes = (*align_notes, lost)
     logger.info(
         "ekf: %d epochs in %.2f s; %s",
         len(nodes) - 1,
@@ -363,6 +362,8 @@ def solve_ekf(flight: Flight | FlightStreams, rig: Rig, options: EkfOptions | No
             "method": Method.EKF.value,
             "options": _opts_text(opts),
             "notes": "; ".join(meas.notes + align_notes),
+            # its own header line (as combined's separation_spans): readers test the key, not a note's text
+            **({"lost_aiding": lost} if lost is not None else {}),
         },
     )
     return with_noise_scale(Solution(trajectory=traj, method=Method.EKF, timings_s=timings, diagnostics=diag), ns)
