@@ -4,7 +4,7 @@
 
 The velocity-matching alignment weights each grid velocity by its stated variance. Differenced
 beside a gap, the velocity is a one-sided difference over the grid step; ``np.gradient`` gave that
-difference but the variance of the whole span across the gap (1000x too small beside a 60 s gap),
+difference but the variance of the whole span across the gap (1024x too small beside a 60 s gap),
 so the epoch at the gap's edge outweighed the rest of the window.
 """
 

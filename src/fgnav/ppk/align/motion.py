@@ -177,7 +177,7 @@ def _gnss_velocity(inp: AlignmentInputs, interval_s: float) -> tuple[FloatArray,
     # no velocity: differences of the positions on a coarser grid, by the factor graphs' rule
     # (fgnav.ppk.differencing.fix_differences): central over the grid neighbours, one-sided at the edge of
     # a GNSS gap (np.gradient there took the one-sided difference, but the variance of the span
-    # across the gap: 1000x too small beside a 60 s gap), an isolated epoch dropped
+    # across the gap: 1024x too small beside a 60 s gap), an isolated epoch dropped
     p = inp.gnss_enu_p[ok]
     sp = inp.gnss_sigma_p[ok] if inp.gnss_sigma_p is not None else np.full((len(t), 3), 3.0)
     g = _grid(t, max(interval_s, 2.0))
