@@ -53,7 +53,7 @@ from fgnav.ppk.differencing import fix_velocities
 logger = logging.getLogger(__name__)
 
 
-def _gnss_velocity_or_gradient(inp: AlignmentInputs) -> np.ndarray | None:
+def _gnss_velocity_or_differences(inp: AlignmentInputs) -> np.ndarray | None:
     if inp.gnss_t_s is None:
         return None
     if inp.gnss_enu_v is not None:
@@ -107,14 +107,13 @@ def _carry(c: Candidate, track: GyroTrack, inp: AlignmentInputs, t_ref: float) -
     return Candidate(c.source, t_ref, R, np.hypot(c.sigma_rpy, inp.carry_drift(dt)), c.note)
 
 
-def _fallback_tilt(inp: AlignmentInputs, opts: AlignOptions, *, at_end: bool) -> Candidate:
-    """Mean specific force over the first/last ``level_fallback_s``; 1-sigma from GNSS acceleration there."""
+def _fallback_tilt(inp: AlignmentInputs, opts: AlignOptions, v: np.ndarray | None, *, at_end: bool) -> Candidate:
+    """Mean specific force over the first/last ``level_fallback_s``; 1-sigma from the GNSS velocities ``v`` there."""
     t = inp.t_s
     n = len(t)
     m = int(np.clip(round(opts.level_fallback_s / max(float(np.median(np.diff(t))), 1e-6)), 2, n))
     i0, i1 = (n - m, n) if at_end else (0, m)
     extra = 5.0 * DEG
-    v = _gnss_velocity_or_gradient(inp)
     if v is not None and inp.gnss_t_s is not None:
         lo, hi = t[i0] - 1.0, t[i1 - 1] + 1.0
         sel = (inp.gnss_t_s >= lo) & (inp.gnss_t_s <= hi) & np.isfinite(v).all(axis=1)
@@ -144,7 +143,7 @@ def align(inp: AlignmentInputs, *, at_end: bool = False, options: AlignOptions |
     t_ref = float(t[-1] if at_end else t[0])
     track = GyroTrack.build(t, inp.gyro_body, inp.accel_body)
     notes: list[str] = []
-    v_g = _gnss_velocity_or_gradient(inp)
+    v_g = _gnss_velocity_or_differences(inp)
     rest = rest_segments(
         t,
         inp.accel_body,
@@ -208,7 +207,7 @@ def align(inp: AlignmentInputs, *, at_end: bool = False, options: AlignOptions |
         notes.append(note)
         if fit is not None:
             tilts.append(Candidate(TiltSource.MOTION.value, fit.t_s, fit.enu_R_body, fit.sigma_rpy, note))
-    tilts.append(_fallback_tilt(inp, opts, at_end=at_end))
+    tilts.append(_fallback_tilt(inp, opts, v_g, at_end=at_end))
     carried = [_carry(c, track, inp, t_ref) for c in tilts]
     if rig is not None and np.isfinite(rig.sigma_rpy[:2]).all():
         tilt = Candidate(TiltSource.RIG.value, rig.t_s, rig.enu_R_body, rig.sigma_rpy, rig.note)
