@@ -340,7 +340,8 @@ def test_an_unaided_span_without_evidence_keeps_the_fused_estimate_with_a_wider_
     says which pass is wrong. Taking one pass's fixed-lag estimate there dropped the other's
     information (a 600 s outage, paper flight seed 2053 with walking biases: 1021 m off against the
     fused 182 m). The fused mean stays, its covariance inflated until the separation is inside 3
-    sigma; the span is flagged and named. With aiding in the span the pass choice is unchanged."""
+    sigma; the span is flagged and named. With aiding in the span the pass with the smaller
+    covariance is taken as before, its covariance inflated by the same factor."""
     from fgnav.ppk.fusion import separation_threshold
 
     t = np.arange(95.0, 166.0)
@@ -366,6 +367,14 @@ def test_an_unaided_span_without_evidence_keeps_the_fused_estimate_with_a_wider_
     # with a station aiding through the span, the pass with the smaller covariance is taken as before
     everywhere = np.arange(90.0, 170.0, 0.5)
     fw_a, bw_a = (dataclasses.replace(x, aiding_t_s=everywhere) for x in (fw, bw))
-    traj = fuse_passes(fw_a, bw_a)
+    with caplog.at_level("WARNING", logger="fgnav.ppk.fusion"):
+        traj = fuse_passes(fw_a, bw_a)
     np.testing.assert_array_equal(traj.extra["fused_from"][inside], 1.0)
     np.testing.assert_allclose(traj.enu_p[inside, 0], 0.0)
+    # ... but the separation shows that one of the passes understates its error and nothing shows
+    # which: the pass taken gets its covariance times the same factor (the Husky bag: 0.26 m sigmas
+    # where the passes' causal estimates were 1 m apart)
+    assert traj.sigma_p is not None
+    np.testing.assert_allclose(traj.sigma_p[inside, 0], 0.3 * math.sqrt(k), rtol=1e-6)
+    np.testing.assert_allclose(traj.sigma_p[~inside, 0], 0.3 / math.sqrt(2.0), rtol=1e-6)
+    assert f"covariance x{k:.2f} at most (neither pass shown wrong)" in caplog.text

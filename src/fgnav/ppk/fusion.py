@@ -42,7 +42,10 @@ better with the GNSS around the span (normalized residuals of its fixed-lag esti
 GNSS, the one with the smaller position covariance; never a pass whose window failed its own
 consistency check; the GNSS decides only when one pass's fit is clearly worse, by
 ``NIS_DECISIVE``) with that pass's own covariance, and the QC columns ``sep_flag`` and
-``fused_from`` mark those epochs.
+``fused_from`` mark those epochs. Where nothing decides, the pass with the smaller covariance is
+taken with its covariance multiplied by the factor that brings the separation inside
+``separation_sigma`` (:func:`_excess`), since either pass may be the one that understates its
+error; in a span without any position aiding the fused estimate is kept with that factor instead.
 """
 
 from __future__ import annotations
@@ -755,6 +758,17 @@ def fuse_passes(fw: PassResult, bw: PassResult, opts: FusionOptions | None = Non
             taken, why = "fused", f"no aiding in the span, neither pass shown wrong: covariance x{k.max():.2f}"
         else:
             take(side, sl)
+            if not evidence:
+                # the separation shows that at least one pass's covariance understates its error, and
+                # nothing shows which: the pass taken (the better-informed one) may be it, so its
+                # covariance is inflated by the factor that brings the separation inside
+                # ``separation_sigma`` (keyframes outside a pass's linear range excepted: their NIS
+                # measures the linearization, not the covariances). Without it the Husky bag's
+                # output kept 0.26 m sigmas where the passes' causal estimates were 1 m apart
+                k = np.where(single[sl], 1.0, _excess(nis, sl, o.separation_sigma))
+                cov[sl] = cov[sl] * k[:, None, None]
+                if k.max() > 1.0:
+                    why += f"; covariance x{k.max():.2f} at most (neither pass shown wrong)"
         found.append(
             SeparationSpan(
                 t0_s=float(t[lo]),
