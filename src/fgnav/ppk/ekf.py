@@ -96,6 +96,10 @@ class EkfOptions:
             (:mod:`fgnav.ppk.clock`; :func:`fgnav.ppk.solve` only).
         gap_check: check the sigmas in the aiding gaps by simulated outages and scale their
             growth where they are too small (:mod:`fgnav.ppk.gap_check`; :func:`fgnav.ppk.solve` only).
+        heading_bank: start from a bank of heading hypotheses (:func:`heading_bank`) when the
+            heading is unobservable at the start: None (default) where no re-alignment at the
+            first horizontal acceleration finds it, True wherever it is unobservable at the start
+            (not at rest), False never.
     """
 
     gate_probability: float | None = 0.999
@@ -112,6 +116,7 @@ class EkfOptions:
     nonholonomic: bool | None = None
     auto_time_offset: bool = True
     gap_check: bool = True
+    heading_bank: bool | None = None
 
     def __post_init__(self) -> None:
         check_factors(self.noise_scale, where="EkfOptions.noise_scale")
@@ -314,18 +319,27 @@ def solve_ekf(flight: Flight | FlightStreams, rig: Rig, options: EkfOptions | No
     timings["setup"] = time.perf_counter() - t1
 
     t2 = time.perf_counter()
-    out, diag = _run(
-        imu,
-        meas,
-        rig,
-        env,
-        opts,
-        x0,
-        P0,
-        _Timeline(nodes, node_events, idx, dt, starts, ends, zupt),
-        t_heading,
-        realign if not al.heading_observable else None,
-    )
+    tl = _Timeline(nodes, node_events, idx, dt, starts, ends, zupt)
+    bank: HeadingBank | None = None
+    if (
+        not al.heading_observable
+        and math.isfinite(t_heading)
+        and opts.heading_bank is not False
+        and (realign is None or opts.heading_bank)
+    ):
+        # nothing gives the heading: a bank of filters, one per heading sector, scored on the
+        # aiding they see until HEADING_BANK_SCORE_S after the first horizontal acceleration
+        bank = heading_bank(imu, meas, rig, env, opts, x0, P0, tl, t_heading + HEADING_BANK_SCORE_S)
+        align_notes = (*align_notes, bank.text())
+        if bank.decided:
+            logger.info("%s", bank.text())
+            x0, P0 = with_heading(x0, P0, bank.yaw, bank.sigma)
+            t_heading, realign = -math.inf, None
+        else:  # the filter goes on as without the bank
+            logger.warning("%s", bank.text())
+    out, diag = _run(imu, meas, rig, env, opts, x0, P0, tl, t_heading, realign if not al.heading_observable else None)
+    if bank is not None:
+        diag["heading_bank"] = {"yaw_deg": math.degrees(bank.yaw), "margin": bank.margin, "decided": bank.decided}
     timings["filter"] = time.perf_counter() - t2
     timings["total"] = time.perf_counter() - t_start
     lost = lost_aiding(diag, opts.reopen_gate_s)
@@ -602,6 +616,7 @@ def _run(
         out["n_upd"][i] = used
         record(i)
     diag: dict[str, Any] = {
+        "nll": flt.nll,
         "consider": [] if consider is None else list(consider.stations),
         "epochs": n - 1,
         "zupt_epochs": int(zupt[1:].sum()),
@@ -617,6 +632,121 @@ def _run(
         rejected_t[name] = gt.times
     diag["rejected_t_s"] = rejected_t
     return out, diag
+
+
+HEADING_HYPOTHESES = 12
+"""Heading hypotheses of the bank, evenly spaced (30 deg apart)."""
+
+HEADING_BANK_SCORE_S = 30.0
+"""The bank's filters are scored on the aiding up to this long after the first horizontal acceleration [s]."""
+
+HEADING_BANK_MARGIN = 9.0
+"""Least margin of the best hypothesis's ``-2 log L`` over the best one more than 45 deg from it
+(a likelihood ratio of 0.011); closer, the heading stays unobservable."""
+
+
+@dataclass(frozen=True)
+class HeadingBank:
+    """The EKF's heading hypotheses (:func:`heading_bank`).
+
+    Attributes:
+        yaw: the best hypothesis's initial yaw [rad].
+        sigma: the initial yaw 1-sigma each hypothesis starts with [rad].
+        nll: ``-2 log L`` (without the constant) of each hypothesis's gated innovations.
+        margin: the best's margin over the best hypothesis more than 45 deg from it.
+        decided: the margin is at least :data:`HEADING_BANK_MARGIN`.
+        t_end_s: the end of the scoring [s].
+    """
+
+    yaw: float
+    sigma: float
+    nll: FloatArray
+    margin: float
+    decided: bool
+    t_end_s: float
+
+    def text(self) -> str:
+        """One line for the log and the notes."""
+        n = len(self.nll)
+        head = (
+            f"ekf: heading from a bank of {n} filters {360 // n} deg apart scored on the aiding "
+            f"until t={self.t_end_s:.1f} s"
+        )
+        if self.decided:
+            return (
+                f"{head}: initial yaw {math.degrees(self.yaw):+.0f} deg (1-sigma {math.degrees(self.sigma):.1f} deg), "
+                f"-2 log L {self.margin:.1f} below the best hypothesis more than 45 deg away"
+            )
+        return (
+            f"{head}: no hypothesis decided (margin {self.margin:.1f} < {HEADING_BANK_MARGIN:g}); the heading is "
+            "estimated from the first horizontal acceleration on, as without the bank: its sigma there may be too "
+            "small (a heading source in the rig would settle it)"
+        )
+
+
+def with_heading(x: InsState, P: FloatArray, yaw: float, sigma: float) -> tuple[InsState, FloatArray]:
+    """The state with its yaw set to ``yaw`` (roll and pitch kept) and the heading's variance ``sigma**2``."""
+    from fgnav.frames import rpy2matrix
+
+    r_, p_, _ = matrix2rpy(x.enu_R_body[None])[0]
+    x = InsState.at(x.enu_p, x.enu_v, rpy2matrix(float(r_), float(p_), float(yaw)), x.bias_acc, x.bias_gyro)
+    u = x.enu_R_body.T @ np.array([0.0, 0.0, 1.0])  # the heading direction in body axes
+    keep = np.eye(3) - np.outer(u, u)
+    P = P.copy()
+    Pth = P[TH_, TH_].copy()
+    P[TH_, :] = keep @ P[TH_, :]
+    P[:, TH_] = P[:, TH_] @ keep
+    P[TH_, TH_] = keep @ Pth @ keep + np.outer(u, u) * sigma**2
+    return x, P
+
+
+def heading_bank(
+    imu: ImuSamples,
+    meas: Measurements,
+    rig: Rig,
+    env: NavEnvironment,
+    opts: EkfOptions,
+    x0: InsState,
+    P0: FloatArray,
+    tl: _Timeline,
+    t_end: float,
+) -> HeadingBank:
+    """Filter the start of the flight once per heading hypothesis and keep the most likely.
+
+    A loosely coupled EKF cannot start from an unknown heading: with a 180 deg sigma its first
+    updates linearize far from the truth and collapse the heading's variance around a wrong
+    value (ansfl StraightLine/path_1: 99 deg off with a 7.7 deg sigma, 107 m off in its GNSS
+    gap). Each of :data:`HEADING_HYPOTHESES` filters starts from one sector's centre with the
+    sector's spread as its sigma, so each stays in its linear range, and runs to ``t_end``; the
+    one whose gated innovations are the most likely (smallest ``sum NIS + log det S``, rejected
+    ones included, each capped) is kept. The standard remedy (a bank of filters, the
+    multiple-model start of in-motion alignment), used only when nothing else gives the heading.
+    """
+    n = HEADING_HYPOTHESES
+    sector = 2.0 * math.pi / n
+    sigma = sector / 2.0  # the sector's half-width as 1-sigma: each filter covers its sector in its linear range
+    m = max(int(np.searchsorted(tl.nodes, t_end, side="right")), 2)
+    short = _Timeline(
+        tl.nodes[:m], tl.events[:m], tl.piece_index, tl.piece_dt, tl.starts[: m - 1], tl.ends[: m - 1], tl.zupt[:m]
+    )
+    yaw0 = float(matrix2rpy(x0.enu_R_body[None])[0][2])
+    yaws = np.array([yaw0 + k * sector for k in range(n)])
+    nll = np.empty(n)
+    quiet = logging.getLogger("fgnav.ppk.ekf_update")
+    level = quiet.level
+    quiet.setLevel(logging.ERROR)  # the wrong hypotheses' forced updates are expected
+    try:
+        for k, yaw in enumerate(yaws):
+            xk, Pk = with_heading(x0, P0, float(yaw), sigma)
+            _, d = _run(imu, meas, rig, env, opts, xk, Pk, short)
+            nll[k] = float(d["nll"])
+    finally:
+        quiet.setLevel(level)
+    best = int(np.argmin(nll))
+    apart = np.abs(np.angle(np.exp(1j * (yaws - yaws[best])))) > math.radians(45.0)
+    margin = float(np.min(nll[apart]) - nll[best])
+    yaw_best = math.atan2(math.sin(yaws[best]), math.cos(yaws[best]))
+    return HeadingBank(yaw_best, sigma, nll, margin, margin >= HEADING_BANK_MARGIN, float(tl.nodes[m - 1]))
 
 
 def _realignment(imu: ImuSamples, meas: Measurements, rig: Rig, env: NavEnvironment, t_from: float) -> Any:

@@ -80,6 +80,11 @@ class Block:
     gated: bool = True
 
 
+NLL_CAP = 100.0
+"""Largest NIS one gated block adds to :attr:`GatedFilter.nll`: a gross outlier weighs on every
+heading hypothesis alike instead of deciding between them."""
+
+
 class GatedFilter:
     """The filter's mutable core: nominal state, error covariance and gated updates.
 
@@ -119,6 +124,10 @@ class GatedFilter:
         self.consider_yaw = False
         """While True, updates leave the heading alone (Schmidt "consider" state): an unobservable
         heading keeps its variance instead of being shrunk by updates that cannot tell it."""
+        self.nll = 0.0
+        """Negative log-likelihood (times 2, without the constant) of the gated innovations so far:
+        the sum of ``min(NIS, NLL_CAP) + log det S`` over every gated block, accepted or not (the
+        score of the EKF's heading hypotheses, :mod:`fgnav.ppk.ekf`)."""
 
     def propagate(self, Phi: FloatArray, Qd: FloatArray) -> None:
         """Covariance propagation ``P <- Phi P Phi^T + Qd``; ``Pxc <- Phi Pxc`` (the considered errors are constant)."""
@@ -172,6 +181,7 @@ class GatedFilter:
                 S_b = HPH[b.rows, b.rows] + (R_meas[b.rows, b.rows] if b.R_gate is None else b.R_gate)
                 r_b = r[b.rows]
                 nis = float(r_b @ np.linalg.solve(S_b, r_b))
+                self.nll += min(nis, NLL_CAP) + float(np.linalg.slogdet(S_b)[1])
                 if nis > self._thr[len(idx)]:
                     if not self._reopen(b.gate, t_s, nis):
                         continue

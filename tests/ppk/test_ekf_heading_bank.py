@@ -1,0 +1,95 @@
+"""The EKF's bank of heading hypotheses (issue 8: in-flight starts without a heading source)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fgnav import ppk
+from fgnav.io.flight import Flight
+from fgnav.ppk.ekf import HEADING_BANK_MARGIN, EkfOptions, solve_ekf
+from fgnav.ppk.solution import Solution
+from fgnav.rig import load_rig
+from fgnav.sim.multirotor import MultirotorFlight, in_air_flight
+
+
+def _yaw_error(yaw: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    return np.abs((yaw - truth + math.pi) % (2 * math.pi) - math.pi)
+
+
+def _in_flight_start(seed: int) -> tuple[MultirotorFlight, Flight]:
+    """A 23 s segment already under way at 6 m/s, 1 Hz GNSS positions only, no fix in 5-15 s: the
+    shape of the ansfl segments, where nothing gives the heading at the start."""
+    mf = in_air_flight(seed, speed=6.0, crab_deg=0.0, duration_s=23.0)
+    g = mf.flight.gnss[["t", "lat", "lon", "h"]]
+    t = g["t"].to_numpy()
+    g = g[(np.abs(t - np.round(t)) < 1e-6) & ~((t > 5.0) & (t < 15.0))].reset_index(drop=True)
+    return mf, dataclasses.replace(mf.flight, gnss=g)
+
+
+def _errors(mf: MultirotorFlight, sol: Solution) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    tr = sol.trajectory
+    i = np.searchsorted(mf.truth.t_s, tr.t_s)
+    yaw_true = np.arctan2(mf.truth.enu_R_body[i, 1, 0], mf.truth.enu_R_body[i, 0, 0])
+    e_h = np.linalg.norm(tr.enu_p[:, :2] - mf.truth.enu_p[i, :2], axis=1)
+    return _yaw_error(tr.rpy[:, 2], yaw_true), yaw_true, e_h
+
+
+@pytest.mark.parametrize("seed", [5, 6])
+def test_the_bank_finds_the_heading_of_an_in_flight_start(seed: int) -> None:
+    """The alignment has no heading and no re-alignment finds one: the bank's 12 filters, scored
+    on the fixes, pick the true heading's sector (simulated truth). Without it the filter collapsed
+    its 180 deg sigma on a wrong heading: seed 5 124 deg off (median) and 90 m in the gap, seed 6
+    14 deg and 29 m; with it 1.0 and 0.1 deg, 2.1 and 22.8 m."""
+    mf, fl = _in_flight_start(seed)
+    sol = solve_ekf(fl, mf.rig, EkfOptions(noise_estimation=False))
+    bank = sol.diagnostics["heading_bank"]
+    assert bank["decided"] and bank["margin"] >= HEADING_BANK_MARGIN, bank
+    err, yaw_true, e_h = _errors(mf, sol)
+    assert math.degrees(_yaw_error(np.radians([bank["yaw_deg"]]), yaw_true[:1])[0]) < 15.0, bank
+    assert math.degrees(float(np.median(err))) < 3.0
+    assert "heading from a bank of 12 filters" in sol.trajectory.meta["notes"]
+    old = solve_ekf(fl, mf.rig, EkfOptions(noise_estimation=False, heading_bank=False))
+    err_old, _, e_old = _errors(mf, old)
+    assert "heading_bank" not in old.diagnostics
+    assert np.median(err_old) > 4.0 * np.median(err) and e_old.max() > e_h.max(), (err_old, e_old.max())
+
+
+def test_an_undecided_bank_leaves_the_filter_as_it_was() -> None:
+    """Seed 1: the best hypothesis is 34 deg from the truth and only 7.7 ahead of the next (below
+    9): no heading is imposed, the filter runs as without the bank, and the notes say so."""
+    mf, fl = _in_flight_start(1)
+    sol = solve_ekf(fl, mf.rig, EkfOptions(noise_estimation=False))
+    bank = sol.diagnostics["heading_bank"]
+    assert not bank["decided"] and bank["margin"] < HEADING_BANK_MARGIN, bank
+    old = solve_ekf(fl, mf.rig, EkfOptions(noise_estimation=False, heading_bank=False))
+    np.testing.assert_array_equal(sol.trajectory.enu_p, old.trajectory.enu_p)
+    assert "no hypothesis decided" in sol.trajectory.meta["notes"]
+
+
+def test_the_bank_starts_the_ekf_on_an_in_flight_ansfl_segment(shared_data: Path) -> None:
+    """ansfl StraightLine/path_1 (DJI Phantom 4 in flight, 1 Hz positions from the flight record,
+    a 10 s gap, no heading source): without the bank the filter collapsed its 180 deg heading
+    sigma to 7.7 deg around a heading 99 deg off and was 107 m off in the gap, its aiding lost; with
+    it the heading is within 30 deg of the record's and the gap error a fifth of that."""
+    from realdata import RIGS, ansfl_flight, horizontal_errors
+
+    af = ansfl_flight(shared_data, "StraightLine/path_1")
+    rig = load_rig(RIGS / "ansfl_xsens_dot.yaml")
+    out = {}
+    for bank in (None, False):
+        sol = ppk.solve(af.flight, rig, method="ekf", options=EkfOptions(heading_bank=bank))
+        tr = sol.trajectory
+        _, e, _ = horizontal_errors(tr, af)
+        yaw_ref = np.interp(tr.t_s, af.truth_t_s, np.unwrap(np.radians(af.truth_yaw_deg)))
+        out[bank] = (float(e.max()), float(np.degrees(np.median(_yaw_error(tr.rpy[:, 2], yaw_ref)))), sol.diagnostics)
+    e_max, yaw_med, diag = out[None]
+    assert diag["heading_bank"]["decided"], diag["heading_bank"]
+    assert e_max < 40.0 and yaw_med < 30.0, out[None][:2]
+    assert not diag["lost_aiding"]
+    e_old, yaw_old, diag_old = out[False]
+    assert e_old > 80.0 and yaw_old > 60.0 and diag_old["lost_aiding"], out[False][:2]
