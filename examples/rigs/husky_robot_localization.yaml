@@ -15,7 +15,7 @@
 #   antenna position is not published (frame /gps has no transform): zero lever arm. No velocity.
 # - A Husky is a ground vehicle: its GNSS course is its heading (when it drives forward), and a
 #   skid-steer one: its centre (base_link) moves neither sideways nor up (non-holonomic constraint,
-#   on for vehicle: ground). base_link is 0.3 m right of and 0.52 m below the IMU (the transform
+#   on for vehicle: ground). base_link is 0.3 m left of and 0.52 m below the IMU (the transform
 #   above: imu_link at (0, -0.3, 0.52) in base_link), so the constraint's point is (0, 0.3, -0.52)
 #   from the IMU in body FLU.
 schema_version: 1

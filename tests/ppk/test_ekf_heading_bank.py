@@ -33,7 +33,7 @@ def _in_flight_start(seed: int) -> tuple[MultirotorFlight, Flight]:
 
 def _errors(mf: MultirotorFlight, sol: Solution) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     tr = sol.trajectory
-    i = np.searchsorted(mf.truth.t_s, tr.t_s)
+    i = np.minimum(np.searchsorted(mf.truth.t_s, tr.t_s), len(mf.truth.t_s) - 1)
     yaw_true = np.arctan2(mf.truth.enu_R_body[i, 1, 0], mf.truth.enu_R_body[i, 0, 0])
     e_h = np.linalg.norm(tr.enu_p[:, :2] - mf.truth.enu_p[i, :2], axis=1)
     return _yaw_error(tr.rpy[:, 2], yaw_true), yaw_true, e_h
@@ -57,6 +57,26 @@ def test_the_bank_finds_the_heading_of_an_in_flight_start(seed: int) -> None:
     err_old, _, e_old = _errors(mf, old)
     assert "heading_bank" not in old.diagnostics
     assert np.median(err_old) > 4.0 * np.median(err) and e_old.max() > e_h.max(), (err_old, e_old.max())
+
+
+@pytest.mark.parametrize("seed", [3, 4])
+def test_the_bank_on_a_slow_flight_under_way(seed: int) -> None:
+    """60 s under way at 2 m/s, 5 Hz positions only: the alignment declines the heading (too
+    little horizontal acceleration) and so does the re-alignment. With the bank the heading is
+    within 1 deg (median) and honest after 30 s; without it seed 3 was 28 deg off (19 sigma) and
+    18 m, seed 4 90 deg (26 sigma) and 34 m."""
+    mf = in_air_flight(seed, speed=2.0, crab_deg=0.0, duration_s=60.0)
+    fl = dataclasses.replace(mf.flight, gnss=mf.flight.gnss[["t", "lat", "lon", "h"]])
+    out = {}
+    for bank in (None, False):
+        sol = solve_ekf(fl, mf.rig, EkfOptions(noise_estimation=False, heading_bank=bank))
+        err, _, e_h = _errors(mf, sol)
+        tr = sol.trajectory
+        assert tr.sigma_att is not None
+        late = tr.t_s > 30.0
+        out[bank] = (math.degrees(float(np.median(err))), float((err[late] / tr.sigma_att[late, 2]).max()), e_h.max())
+    assert out[None][0] < 1.5 and out[None][1] < 3.0 and out[None][2] < 1.0, out
+    assert out[False][0] > 10.0 and out[False][1] > 5.0 and out[False][2] > 10.0, out
 
 
 def test_an_undecided_bank_leaves_the_filter_as_it_was() -> None:
@@ -93,3 +113,36 @@ def test_the_bank_starts_the_ekf_on_an_in_flight_ansfl_segment(shared_data: Path
     assert not diag["lost_aiding"]
     e_old, yaw_old, diag_old = out[False]
     assert e_old > 80.0 and yaw_old > 60.0 and diag_old["lost_aiding"], out[False][:2]
+
+
+def test_a_diverged_filter_is_one_line_not_a_traceback() -> None:
+    """A covariance grown to 1e18 m^2 (forced updates widening it again and again) made the
+    innovation covariance singular in double precision: numpy's LinAlgError reached the user. The
+    update now names the epoch and the remedy."""
+    from fgnav.errors import FgnavError
+    from fgnav.ppk.ekf_update import Block, GatedFilter, StreamGate
+    from fgnav.ppk.strapdown import N_STATES, InsState
+
+    x = InsState.at(np.zeros(3), np.zeros(3), np.eye(3), np.zeros(3), np.zeros(3))
+    H = np.zeros((3, N_STATES))
+    H[:, 0:3] = np.eye(3)
+    ok = GatedFilter(x, np.eye(N_STATES), gate_probability=0.999, reopen_gate_s=10.0)
+    assert (
+        ok.update(
+            65.4,
+            np.array([0.5, -0.9, 0.6]),
+            H,
+            np.diag([0.25, 0.25, 1.0]),
+            [Block(slice(0, 3), StreamGate("gnss_pos"))],
+        )
+        == 1
+    )
+    flt = GatedFilter(x, np.eye(N_STATES) * 1e18, gate_probability=0.999, reopen_gate_s=10.0)
+    with pytest.raises(FgnavError, match=r"ekf: the filter diverged by t=65\.40 s .*\(gnss_pos\)"):
+        flt.update(
+            65.4,
+            np.array([5.3, -9.0, 6.6]),
+            H,
+            np.diag([0.25, 0.25, 1.0]),
+            [Block(slice(0, 3), StreamGate("gnss_pos"))],
+        )

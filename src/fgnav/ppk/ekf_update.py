@@ -20,6 +20,7 @@ import numpy as np
 from scipy.stats import chi2
 
 from fgnav._typing import FloatArray
+from fgnav.errors import SolverError
 from fgnav.frames import skew
 from fgnav.models.station import StationAerModel
 from fgnav.ppk.measurements import GnssData
@@ -79,6 +80,12 @@ class Block:
     R_gate: FloatArray | None = None
     gated: bool = True
 
+
+DIVERGED_VARIANCE = 1e12
+"""A position [m^2], velocity [(m/s)^2] or attitude [rad^2] variance beyond which the filter has
+diverged: its innovation covariances are then singular in double precision (a forced update
+after another widened ``P`` by the NIS each time: 1e18-1e20 on a simulated flight whose heading
+stayed a consider state while it flew)."""
 
 NLL_CAP = 100.0
 """Largest NIS one gated block adds to :attr:`GatedFilter.nll`: a gross outlier weighs on every
@@ -162,6 +169,14 @@ class GatedFilter:
             The number of blocks applied.
         """
         consider = Hc is not None and self.Pxc.shape[1] > 0
+        d = np.diag(self.P)
+        if not np.isfinite(self.P).all() or d[:9].max() > DIVERGED_VARIANCE:
+            names = ", ".join(sorted({b.gate.name for b in blocks}))
+            raise SolverError(
+                f"ekf: the filter diverged by t={t_s:.2f} s (a position, velocity or attitude variance of "
+                f"{d[:9].max():.3g}, or not finite) and its aiding ({names}) cannot bring it back: solve with a "
+                "factor-graph method (--method batch or combined), or give the rig an initial heading"
+            )
 
         def projected() -> tuple[FloatArray, FloatArray]:
             PHt = self.P @ H.T
