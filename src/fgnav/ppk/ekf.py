@@ -15,10 +15,11 @@ plus fill epochs in gaps longer than ``max_step_s``), 1-sigma from ``P``.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import logging
 import math
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -329,7 +330,9 @@ def solve_ekf(flight: Flight | FlightStreams, rig: Rig, options: EkfOptions | No
     ):
         # nothing gives the heading: a bank of filters, one per heading sector, scored on the
         # aiding they see until HEADING_BANK_SCORE_S after the first horizontal acceleration
-        bank = heading_bank(imu, meas, rig, env, opts, x0, P0, tl, t_heading + HEADING_BANK_SCORE_S)
+        bank = heading_bank(
+            functools.partial(_run, imu, meas, rig, env, opts), x0, P0, tl, t_heading + HEADING_BANK_SCORE_S
+        )
         align_notes = (*align_notes, bank.text())
         if bank.decided:
             logger.info("%s", bank.text())
@@ -701,11 +704,7 @@ def with_heading(x: InsState, P: FloatArray, yaw: float, sigma: float) -> tuple[
 
 
 def heading_bank(
-    imu: ImuSamples,
-    meas: Measurements,
-    rig: Rig,
-    env: NavEnvironment,
-    opts: EkfOptions,
+    run: Callable[[InsState, FloatArray, _Timeline], tuple[dict[str, Any], dict[str, Any]]],
     x0: InsState,
     P0: FloatArray,
     tl: _Timeline,
@@ -721,6 +720,14 @@ def heading_bank(
     one whose gated innovations are the most likely (smallest ``sum NIS + log det S``, rejected
     ones included, each capped) is kept. The standard remedy (a bank of filters, the
     multiple-model start of in-motion alignment), used only when nothing else gives the heading.
+
+    Args:
+        run: the filter (:func:`_run` with the flight's inputs bound) from a state, its
+            covariance and a timeline.
+        x0: the start state (its roll and pitch are kept).
+        P0: its covariance.
+        tl: the flight's timeline (cut at ``t_end``).
+        t_end: end of the scoring [s].
     """
     n = HEADING_HYPOTHESES
     sector = 2.0 * math.pi / n
@@ -738,7 +745,7 @@ def heading_bank(
     try:
         for k, yaw in enumerate(yaws):
             xk, Pk = with_heading(x0, P0, float(yaw), sigma)
-            _, d = _run(imu, meas, rig, env, opts, xk, Pk, short)
+            _, d = run(xk, Pk, short)
             nll[k] = float(d["nll"])
     finally:
         quiet.setLevel(level)
