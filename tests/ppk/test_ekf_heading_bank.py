@@ -146,3 +146,47 @@ def test_a_diverged_filter_is_one_line_not_a_traceback() -> None:
             np.diag([0.25, 0.25, 1.0]),
             [Block(slice(0, 3), StreamGate("gnss_pos"))],
         )
+
+
+def test_the_bank_scores_by_likelihood_and_a_diverged_hypothesis_loses() -> None:
+    """The selection itself, with the filter replaced by a known likelihood of the start heading:
+    the sector nearest the likely heading wins with the computed margin; a hypothesis whose filter
+    diverges (SolverError) counts as the least likely instead of ending the solve; when every one
+    diverges nothing is decided."""
+    from fgnav.errors import SolverError
+    from fgnav.frames import matrix2rpy
+    from fgnav.ppk.ekf import _Timeline, heading_bank
+    from fgnav.ppk.strapdown import N_STATES, InsState
+
+    n = 50
+    tl = _Timeline(
+        np.arange(n, dtype=float),
+        [[] for _ in range(n)],
+        np.arange(n),
+        np.ones(n),
+        np.arange(n - 1),
+        np.arange(n - 1),
+        np.zeros(n, bool),
+    )
+    x0 = InsState.at(np.zeros(3), np.zeros(3), np.eye(3), np.zeros(3), np.zeros(3))
+    P0 = np.eye(N_STATES)
+    seen_ends: list[float] = []
+
+    def run(x, P, short, *, likely_deg=100.0, diverge=()):  # type: ignore[no-untyped-def]
+        yaw = float(matrix2rpy(x.enu_R_body[None])[0][2])
+        seen_ends.append(float(short.nodes[-1]))
+        assert math.isclose(math.sqrt(P[8, 8]), math.radians(15.0))  # the heading's variance is the sector's
+        if any(abs(math.remainder(yaw - d, 2 * math.pi)) < 1e-6 for d in diverge):
+            raise SolverError("diverged")
+        return {}, {"nll": 40.0 * (1.0 - math.cos(yaw - math.radians(likely_deg)))}
+
+    bank = heading_bank(run, x0, P0, tl, 20.0)
+    assert bank.decided and math.isclose(math.degrees(bank.yaw), 90.0, abs_tol=1e-6)
+    # the best hypothesis more than 45 deg away is 150 or 30 deg: 40 (1 - cos 50 deg) - 40 (1 - cos 10 deg)
+    assert math.isclose(bank.margin, 40.0 * (math.cos(math.radians(10.0)) - math.cos(math.radians(50.0))), rel_tol=1e-9)
+    assert set(seen_ends) == {20.0}  # every hypothesis scored up to t_end
+    bad = tuple(math.radians(a) for a in range(0, 360, 30) if a != 90)
+    lone = heading_bank(lambda x, P, s: run(x, P, s, diverge=bad), x0, P0, tl, 20.0)
+    assert lone.decided and math.isclose(math.degrees(lone.yaw), 90.0, abs_tol=1e-6) and math.isinf(lone.margin)
+    none = heading_bank(lambda x, P, s: run(x, P, s, diverge=bad + (math.radians(90.0),)), x0, P0, tl, 20.0)
+    assert not none.decided

@@ -745,13 +745,17 @@ def heading_bank(
     try:
         for k, yaw in enumerate(yaws):
             xk, Pk = with_heading(x0, P0, float(yaw), sigma)
-            _, d = run(xk, Pk, short)
+            try:
+                _, d = run(xk, Pk, short)
+            except (SolverError, np.linalg.LinAlgError):  # a hypothesis whose filter diverged is the least likely
+                nll[k] = math.inf
+                continue
             nll[k] = float(d["nll"])
     finally:
         quiet.setLevel(level)
     best = int(np.argmin(nll))
     apart = np.abs(np.angle(np.exp(1j * (yaws - yaws[best])))) > math.radians(45.0)
-    margin = float(np.min(nll[apart]) - nll[best])
+    margin = float(np.min(nll[apart]) - nll[best]) if np.isfinite(nll[best]) else 0.0
     yaw_best = math.atan2(math.sin(yaws[best]), math.cos(yaws[best]))
     return HeadingBank(yaw_best, sigma, nll, margin, margin >= HEADING_BANK_MARGIN, float(tl.nodes[m - 1]))
 
