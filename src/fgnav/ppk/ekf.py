@@ -29,7 +29,7 @@ from fgnav._blas import single_threaded
 from fgnav._typing import Array3, FloatArray, Vec3
 from fgnav.core.streams import FlightStreams
 from fgnav.errors import SolverError
-from fgnav.frames import matrix2rpy
+from fgnav.frames import matrix2rpy, rpy2matrix
 from fgnav.io.flight import Flight
 from fgnav.io.trajectory import Trajectory
 from fgnav.models.gnss import GnssPositionModel, GnssVelocityModel
@@ -331,7 +331,7 @@ def solve_ekf(flight: Flight | FlightStreams, rig: Rig, options: EkfOptions | No
         # nothing gives the heading: a bank of filters, one per heading sector, scored on the
         # aiding they see until HEADING_BANK_SCORE_S after the first horizontal acceleration
         bank = heading_bank(
-            functools.partial(_run, imu, meas, rig, env, opts), x0, P0, tl, t_heading + HEADING_BANK_SCORE_S
+            functools.partial(_run, imu, meas, rig, env, opts, score=True), x0, P0, tl, t_heading + HEADING_BANK_SCORE_S
         )
         align_notes = (*align_notes, bank.text())
         if bank.decided:
@@ -495,10 +495,14 @@ def _run(
     tl: _Timeline,
     t_heading: float = -math.inf,
     realign: Any = None,
+    *,
+    score: bool = False,
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """Run the filter loop: propagate to each node, apply its updates, record.
 
-    Before ``t_heading`` (the heading unobservable) the heading is a consider state.
+    Before ``t_heading`` (the heading unobservable) the heading is a consider state. With
+    ``score`` the diagnostics hold ``nll``, the likelihood score of the gated innovations
+    (:attr:`GatedFilter.nll`, for :func:`heading_bank`).
     """
     nodes, node_events, idx, dt, starts, ends, zupt = (
         tl.nodes,
@@ -517,6 +521,7 @@ def _run(
         gate_probability=opts.gate_probability,
         reopen_gate_s=opts.reopen_gate_s,
         consider_cov=None if consider is None else consider.cov,
+        score=score,
     )
     noise = ImuNoise.from_densities(
         rig.imu.accelerometer_noise_density,
@@ -563,18 +568,7 @@ def _run(
         if realign is not None and t >= realign.t_s:
             # the heading found at the first horizontal acceleration, carried by the gyros to here
             R_al = propagate_attitude(imu.t_s, imu.gyro_body, realign.t_s, t, realign.enu_R_body, w_ie)
-            yaw = math.atan2(R_al[1, 0], R_al[0, 0])
-            r_, p_, _ = matrix2rpy(flt.x.enu_R_body[None])[0]
-            from fgnav.frames import rpy2matrix
-
-            x = flt.x
-            flt.x = InsState.at(x.enu_p, x.enu_v, rpy2matrix(float(r_), float(p_), yaw), x.bias_acc, x.bias_gyro)
-            u = flt.x.enu_R_body.T @ np.array([0.0, 0.0, 1.0])  # the heading direction in body axes
-            Pth = flt.P[TH_, TH_]
-            keep = np.eye(3) - np.outer(u, u)
-            flt.P[TH_, :] = keep @ flt.P[TH_, :]
-            flt.P[:, TH_] = flt.P[:, TH_] @ keep
-            flt.P[TH_, TH_] = keep @ Pth @ keep + np.outer(u, u) * float(realign.sigma_rpy[2]) ** 2
+            flt.x, flt.P = with_heading(flt.x, flt.P, math.atan2(R_al[1, 0], R_al[0, 0]), float(realign.sigma_rpy[2]))
             realign = None
         used = 0
         for src, row in node_events[i]:
@@ -619,7 +613,7 @@ def _run(
         out["n_upd"][i] = used
         record(i)
     diag: dict[str, Any] = {
-        "nll": flt.nll,
+        **({"nll": flt.nll} if score else {}),
         "consider": [] if consider is None else list(consider.stations),
         "epochs": n - 1,
         "zupt_epochs": int(zupt[1:].sum()),
@@ -689,8 +683,6 @@ class HeadingBank:
 
 def with_heading(x: InsState, P: FloatArray, yaw: float, sigma: float) -> tuple[InsState, FloatArray]:
     """The state with its yaw set to ``yaw`` (roll and pitch kept) and the heading's variance ``sigma**2``."""
-    from fgnav.frames import rpy2matrix
-
     r_, p_, _ = matrix2rpy(x.enu_R_body[None])[0]
     x = InsState.at(x.enu_p, x.enu_v, rpy2matrix(float(r_), float(p_), float(yaw)), x.bias_acc, x.bias_gyro)
     u = x.enu_R_body.T @ np.array([0.0, 0.0, 1.0])  # the heading direction in body axes

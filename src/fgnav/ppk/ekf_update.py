@@ -110,6 +110,7 @@ class GatedFilter:
         gate_probability: float | None,
         reopen_gate_s: float,
         consider_cov: FloatArray | None = None,
+        score: bool = False,
     ) -> None:
         """Start from state ``x`` with error covariance ``P`` (15, 15).
 
@@ -119,6 +120,7 @@ class GatedFilter:
             gate_probability: chi-square gate probability (None: no gating).
             reopen_gate_s: accept a stream's measurement after it rejected all for this long [s].
             consider_cov: (c, c) covariance of the consider parameters, or None.
+            score: accumulate :attr:`nll` (a log-determinant per gated block; off, it stays 0).
         """
         self.x = x
         self.P = P
@@ -131,6 +133,7 @@ class GatedFilter:
         self.consider_yaw = False
         """While True, updates leave the heading alone (Schmidt "consider" state): an unobservable
         heading keeps its variance instead of being shrunk by updates that cannot tell it."""
+        self.score = score
         self.nll = 0.0
         """Negative log-likelihood (times 2, without the constant) of the gated innovations so far:
         the sum of ``min(NIS, NLL_CAP) + log det S`` over every gated block, accepted or not (the
@@ -196,7 +199,8 @@ class GatedFilter:
                 S_b = HPH[b.rows, b.rows] + (R_meas[b.rows, b.rows] if b.R_gate is None else b.R_gate)
                 r_b = r[b.rows]
                 nis = float(r_b @ np.linalg.solve(S_b, r_b))
-                self.nll += min(nis, NLL_CAP) + float(np.linalg.slogdet(S_b)[1])
+                if self.score:
+                    self.nll += min(nis, NLL_CAP) + float(np.linalg.slogdet(S_b)[1])
                 if nis > self._thr[len(idx)]:
                     if not self._reopen(b.gate, t_s, nis):
                         continue
