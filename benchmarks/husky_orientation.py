@@ -32,15 +32,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import real_logs as R  # noqa: E402
 
-from fgnav.frames import geodetic2enu, wrap_angle  # noqa: E402
+from fgnav.frames import matrix2rpy, wrap_angle  # noqa: E402
 from fgnav.ppk import solve  # noqa: E402
 from fgnav.ppk.align.geomag import decimal_year, field_at  # noqa: E402
 from fgnav.rig import load_rig  # noqa: E402
 
 
 def main() -> None:
-    from scipy.spatial.transform import Rotation
-
     bag = R.data_dir() / "robot_localization" / "test1.bag"
     rig_path = R.RIGS / "husky_robot_localization.yaml"
     fl = R._flight(bag)
@@ -50,19 +48,9 @@ def main() -> None:
     assert att is not None, f"{bag}: no Imu.orientation stream"
     keep, R_stream = R._interp_R(att[0], att[1], tr.t_s)
     t = tr.t_s[keep]
-    yaw_stream = Rotation.from_matrix(R_stream).as_euler("ZYX")[:, 0]
-    off = np.degrees(wrap_angle(yaw_stream - tr.rpy[keep, 2]))
-
-    g = fl.gnss
-    tg = g["t"].to_numpy(float) + rig.gnss.time_offset_s
-    p = geodetic2enu(g["lat"].to_numpy(), g["lon"].to_numpy(), g["h"].to_numpy(), tr.origin)
-    k = np.searchsorted(tg, tg + 4.0)
-    ok = k < len(tg)
-    d = p[k[ok]] - p[ok]
-    fast = np.hypot(d[:, 0], d[:, 1]) / (tg[k[ok]] - tg[ok]) > 1.0
-    tm = 0.5 * (tg[k[ok]] + tg[ok])
-    course = np.arctan2(d[:, 1], d[:, 0])
-    vs_course = np.degrees(wrap_angle(np.interp(tm, tr.t_s, np.unwrap(tr.rpy[:, 2])) - course))
+    off = np.degrees(wrap_angle(matrix2rpy(R_stream)[:, 2] - tr.rpy[keep, 2]))
+    tm, vs_course = R.yaw_minus_course(fl.gnss, tr, rig.gnss.time_offset_s)
+    vs_course = np.degrees(vs_course)
 
     lat, lon, h = tr.origin
     assert tr.time_base is not None and tr.time_base.source_scale == "unix", "the bag is stamped in unix time"
@@ -73,14 +61,14 @@ def main() -> None:
     print("segment s | stream - solution yaw, median deg | solution - GNSS course, median deg (n)")
     for a in range(0, int(t[-1]) + 1, 50):
         s = (t >= a) & (t < a + 50)
-        c = fast & (tm >= a) & (tm < a + 50)
+        c = (tm >= a) & (tm < a + 50)
         if s.any():
             cc = f"{np.median(vs_course[c]):+.1f} ({int(c.sum())})" if c.any() else "-"
             print(f"{a:4d}-{a + 50:<4d} | {np.median(off[s]):+7.1f} | {cc}")
     q1, q2, q3 = np.percentile(off, [25, 50, 75])
     print(
         f"whole flight: stream - solution {q2:+.1f} deg median (IQR {q1:+.1f} to {q3:+.1f}); "
-        f"solution - course {np.median(np.abs(vs_course[fast])):.2f} deg median absolute"
+        f"solution - course {np.median(np.abs(vs_course)):.2f} deg median absolute"
     )
 
 

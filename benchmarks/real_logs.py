@@ -408,8 +408,11 @@ def score(case: Case, tr: Trajectory) -> dict[str, object]:
     return out
 
 
-def _yaw_vs_course(g, tr: Trajectory, dt_off: float, window_s: float = 4.0) -> float:  # type: ignore[no-untyped-def]
-    """Median |yaw - GNSS course| [deg] where the course over ``window_s`` is faster than 1 m/s (ground vehicles)."""
+def yaw_minus_course(g, tr: Trajectory, dt_off: float, window_s: float = 4.0) -> tuple[np.ndarray, np.ndarray]:  # type: ignore[no-untyped-def]
+    """The trajectory's yaw minus the GNSS course [rad] at the middle ``t`` [s] of each ``window_s`` of fixes.
+
+    Only windows faster than 1 m/s inside the trajectory (a ground vehicle's course is its heading there).
+    """
     t = g["t"].to_numpy(float) + dt_off
     p = geodetic2enu(g["lat"].to_numpy(), g["lon"].to_numpy(), g["h"].to_numpy(), tr.origin)
     k = np.searchsorted(t, t + window_s)
@@ -419,11 +422,15 @@ def _yaw_vs_course(g, tr: Trajectory, dt_off: float, window_s: float = 4.0) -> f
     fast = np.hypot(d[:, 0], d[:, 1]) / dt > 1.0
     tm = 0.5 * (t[k[ok]] + t[ok])
     inside = fast & (tm >= tr.t_s[0]) & (tm <= tr.t_s[-1])
-    if not inside.any():
-        return math.nan
     course = np.arctan2(d[inside, 1], d[inside, 0])
     yaw = np.interp(tm[inside], tr.t_s, np.unwrap(tr.rpy[:, 2]))
-    return float(np.degrees(np.median(np.abs(wrap_angle(yaw - course)))))
+    return tm[inside], wrap_angle(yaw - course)
+
+
+def _yaw_vs_course(g, tr: Trajectory, dt_off: float, window_s: float = 4.0) -> float:  # type: ignore[no-untyped-def]
+    """Median |yaw - GNSS course| [deg] (:func:`yaw_minus_course`), NaN without a fast window."""
+    _, e = yaw_minus_course(g, tr, dt_off, window_s)
+    return float(np.degrees(np.median(np.abs(e)))) if len(e) else math.nan
 
 
 def run(case: Case, method: str, tmp: Path, extra: list[str]) -> Row:
