@@ -43,7 +43,7 @@ def _errors(mf: MultirotorFlight, sol: Solution) -> tuple[np.ndarray, np.ndarray
 def test_the_bank_finds_the_heading_of_an_in_flight_start(seed: int) -> None:
     """The alignment has no heading and no re-alignment finds one: the bank's 12 filters, scored
     on the fixes, pick the true heading's sector (simulated truth). Without it the filter collapsed
-    its 180 deg sigma on a wrong heading: seed 5 124 deg off (median) and 90 m in the gap, seed 6
+    its 180 deg sigma on a wrong heading: seed 5 124 deg off (median) and 90 m off at most, seed 6
     14 deg and 29 m; with it 1.0 and 0.1 deg, 2.1 and 22.8 m."""
     mf, fl = _in_flight_start(seed)
     sol = solve_ekf(fl, mf.rig, EkfOptions(noise_estimation=False))

@@ -17,7 +17,7 @@ import numpy as np
 from realdata import kitti_drive
 
 from fgnav.frames import geodetic2enu
-from fgnav.ppk.initial import fix_velocities
+from fgnav.ppk.differencing import fix_velocities
 from fgnav.ppk.problem import build_problem
 from fgnav.ppk.window_problem import WindowOptions
 from fgnav.rig import load_rig
