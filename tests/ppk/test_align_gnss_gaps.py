@@ -41,7 +41,7 @@ def test_stated_variance_is_the_scatter_of_the_velocities_beside_a_gap() -> None
     var_stated = None
     for _ in range(400):
         p = tg[:, None] * v_true + rng.normal(0.0, sigma, (len(tg), 3))
-        tau, v, var = _gnss_velocity(_inputs(tg, p, sigma), interval_s=1.0)
+        tau, v, var, _spans = _gnss_velocity(_inputs(tg, p, sigma), interval_s=1.0)
         draws.append(v)
         var_stated = var
     assert var_stated is not None
@@ -60,7 +60,7 @@ def test_stated_variance_is_the_scatter_of_the_velocities_beside_a_gap() -> None
 def test_an_isolated_fix_gets_no_velocity() -> None:
     tg = np.concatenate([np.arange(0.0, 40.0, 1.0), [80.0], np.arange(120.0, 200.0, 1.0)])
     p = tg[:, None] * np.array([1.0, 0.0, 0.0])
-    tau, v, var = _gnss_velocity(_inputs(tg, p, 0.1), interval_s=1.0)
+    tau, v, var, _spans = _gnss_velocity(_inputs(tg, p, 0.1), interval_s=1.0)
     assert 80.0 not in tau
     np.testing.assert_allclose(v[:, 0], 1.0, atol=1e-9)
     assert np.all(np.isfinite(var)) and np.all(var > 0)

@@ -166,6 +166,37 @@ def in_air_flight(
     return _finish(t, v, yaw, noise, rng, f"in-air {speed:g} m/s crab {crab_deg:g} deg")
 
 
+def manoeuvring_flight(
+    seed: int,
+    *,
+    speed: float = 3.0,
+    accel: float = 3.5,
+    period_s: float = 4.0,
+    duration_s: float = 40.0,
+    noise: MultirotorNoise | None = None,
+) -> MultirotorFlight:
+    """A flight that starts in the air in a weave: lateral acceleration ``accel`` [m/s^2], reversing each half period.
+
+    The course is held on average at ``speed`` [m/s]; the lateral velocity swings by
+    ``accel * period_s / (2 pi)`` either side, so the thrust tilts by about ``atan(accel / g)``
+    (20 deg at 3.5 m/s^2) one way and then the other, as on the DJI segments of
+    ``../shared/data/ansfl_quadrotor_mimu`` that start in a turn. The heading follows the course.
+    """
+    noise = noise or MultirotorNoise()
+    rng = np.random.default_rng(seed)
+    t = np.arange(int(round(duration_s * noise.imu_rate_hz)) + 1) / noise.imu_rate_hz
+    chi0 = rng.uniform(-math.pi, math.pi)
+    ph = rng.uniform(0, 2 * math.pi)
+    w = 2 * math.pi / period_s
+    lat = -(accel / w) * np.cos(w * t + ph)  # d/dt: accel sin(w t + ph)
+    fwd = np.array([math.cos(chi0), math.sin(chi0)])
+    left = np.array([-math.sin(chi0), math.cos(chi0)])
+    vh = speed * fwd[None, :] + lat[:, None] * left[None, :]
+    v = np.column_stack([vh, 0.2 * np.sin(2 * math.pi * t / 15.0)])
+    yaw = np.arctan2(vh[:, 1], vh[:, 0])
+    return _finish(t, v, yaw, noise, rng, f"weave {accel:g} m/s^2 every {period_s:g} s at {speed:g} m/s")
+
+
 def takeoff_flight(seed: int, *, duration_s: float = 90.0, noise: MultirotorNoise | None = None) -> MultirotorFlight:
     """Rest 10 s, vertical climb at 2 m/s for 10 s, hover 20 s, then slow flight under 3 m/s.
 

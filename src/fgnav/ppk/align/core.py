@@ -107,19 +107,55 @@ def _carry(c: Candidate, track: GyroTrack, inp: AlignmentInputs, t_ref: float) -
     return Candidate(c.source, t_ref, R, np.hypot(c.sigma_rpy, inp.carry_drift(dt)), c.note)
 
 
+def _window_acceleration(inp: AlignmentInputs, v: np.ndarray, lo: float, hi: float) -> float | None:
+    """Horizontal acceleration over ``[lo, hi]`` from the GNSS velocities ``v`` there [m/s^2], or None.
+
+    The larger of the net (first to last velocity) and the RMS over successive velocities at least
+    1 s apart, each pair's noise variance taken off (receiver velocities: their sigmas; velocities
+    differenced from fixes over about 1 s: twice the fixes' variance). The RMS sees a manoeuvre
+    whose acceleration reverses inside the span, where the net change is small while the body's
+    mean specific force is far from the vertical.
+    """
+    assert inp.gnss_t_s is not None
+    sel = np.flatnonzero((inp.gnss_t_s >= lo) & (inp.gnss_t_s <= hi) & np.isfinite(v).all(axis=1))
+    if len(sel) < 2:
+        return None
+    tt, vv = inp.gnss_t_s[sel], v[sel, :2]
+    if inp.gnss_enu_v is not None and inp.gnss_sigma_v is not None:
+        var = np.sum(np.asarray(inp.gnss_sigma_v, float)[sel, :2] ** 2, axis=1)
+    elif inp.gnss_sigma_p is not None:
+        var = 2.0 * np.sum(np.asarray(inp.gnss_sigma_p, float)[sel, :2] ** 2, axis=1)
+    else:
+        var = np.zeros(len(sel))
+    var = np.where(np.isfinite(var), var, 0.0)
+    net = float(np.linalg.norm(vv[-1] - vv[0])) / max(float(tt[-1] - tt[0]), 1e-3)
+    keep = [0]
+    for k in range(1, len(tt)):
+        if tt[k] - tt[keep[-1]] >= 1.0 - 1e-6:
+            keep.append(k)
+    if len(keep) < 2:
+        return net
+    kk = np.asarray(keep)
+    dv2 = np.sum(np.diff(vv[kk], axis=0) ** 2, axis=1) - (var[kk[1:]] + var[kk[:-1]])
+    rms = math.sqrt(float(np.mean(np.maximum(dv2, 0.0) / np.diff(tt[kk]) ** 2)))
+    return max(net, rms)
+
+
 def _fallback_tilt(inp: AlignmentInputs, opts: AlignOptions, v: np.ndarray | None, *, at_end: bool) -> Candidate:
-    """Mean specific force over the first/last ``level_fallback_s``; 1-sigma from the GNSS velocities ``v`` there."""
+    """Mean specific force over the first/last ``level_fallback_s``; 1-sigma from the GNSS velocities ``v`` there.
+
+    The mean specific force is vertical only if the body does not accelerate; its 1-sigma takes
+    the horizontal acceleration the GNSS shows around the span (:func:`_window_acceleration`, at
+    least 2 deg; 5 deg without GNSS velocities there).
+    """
     t = inp.t_s
     n = len(t)
     m = int(np.clip(round(opts.level_fallback_s / max(float(np.median(np.diff(t))), 1e-6)), 2, n))
     i0, i1 = (n - m, n) if at_end else (0, m)
     extra = 5.0 * DEG
     if v is not None and inp.gnss_t_s is not None:
-        lo, hi = t[i0] - 1.0, t[i1 - 1] + 1.0
-        sel = (inp.gnss_t_s >= lo) & (inp.gnss_t_s <= hi) & np.isfinite(v).all(axis=1)
-        if sel.sum() >= 2:
-            tt, vv = inp.gnss_t_s[sel], v[sel]
-            acc = np.linalg.norm(vv[-1] - vv[0]) / max(float(tt[-1] - tt[0]), 1e-3)
+        acc = _window_acceleration(inp, v, t[i0] - 1.0, t[i1 - 1] + 1.0)
+        if acc is not None:
             extra = max(2.0 * DEG, math.atan2(acc, inp.gravity))
     c = levelling(t, inp.accel_body, i0, i1, inp, source=TiltSource.AVERAGED.value, extra_tilt=extra)
     return Candidate(c.source, c.t_s, c.enu_R_body, c.sigma_rpy, c.note + " (no rest: averaged)")

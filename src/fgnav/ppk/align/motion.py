@@ -157,8 +157,15 @@ def _grid(tau: FloatArray, interval_s: float) -> np.ndarray:
     return np.flatnonzero(np.concatenate([[True], np.diff(bins) > 0]))
 
 
-def _gnss_velocity(inp: AlignmentInputs, interval_s: float) -> tuple[FloatArray, Array3, FloatArray] | None:
-    """Grid epochs, antenna velocities and their per-epoch variance (mean over axes) [s, m/s, m^2/s^2]."""
+def _gnss_velocity(
+    inp: AlignmentInputs, interval_s: float
+) -> tuple[FloatArray, Array3, FloatArray, tuple[FloatArray, FloatArray] | None] | None:
+    """Grid epochs, antenna velocities, their per-epoch variance (mean over axes) and spans [s, m/s, m^2/s^2, s].
+
+    Receiver velocities are instantaneous (spans None); velocities differenced from positions are
+    the mean velocities over the spans ``(t_a, t_b)`` of their two fixes, and are matched as such
+    (:func:`_interval_means`).
+    """
     t = inp.gnss_t_s
     if t is None or inp.gnss_enu_p is None or len(t) < 4:
         return None
@@ -173,7 +180,7 @@ def _gnss_velocity(inp: AlignmentInputs, interval_s: float) -> tuple[FloatArray,
     if v is not None:
         g = _grid(t, interval_s)
         sv = inp.gnss_sigma_v[ok] if inp.gnss_sigma_v is not None else np.full((len(t), 3), 0.1)
-        return t[g], v[ok][g], np.mean(sv[g] ** 2, axis=1)
+        return t[g], v[ok][g], np.mean(sv[g] ** 2, axis=1), None
     # no velocity: differences of the positions on a coarser grid, by the factor graphs' rule
     # (fgnav.ppk.differencing.fix_differences): central over the grid neighbours, one-sided at the edge of
     # a GNSS gap (np.gradient there took the one-sided difference, but the variance of the span
@@ -189,7 +196,28 @@ def _gnss_velocity(inp: AlignmentInputs, interval_s: float) -> tuple[FloatArray,
     if keep.sum() < 4:
         return None
     var = (sg[a[keep]] + sg[b[keep]]) / (tg[b[keep]] - tg[a[keep]]) ** 2
-    return tg[keep], vg[keep], var
+    return tg[keep], vg[keep], var, (tg[a[keep]], tg[b[keep]])
+
+
+def _interval_means(track: GyroTrack, lever: FloatArray, t_a: FloatArray, t_b: FloatArray) -> Array3:
+    """(M, 3) mean over each ``[t_a, t_b]`` of ``int P f dt + P (w x l)`` (body-at-``t_0`` frame).
+
+    The time integral of the running force integral (trapezoid over the IMU samples), differenced
+    at the span ends (linear between samples).
+    """
+    t = track.t_s
+    y = track.Q + np.einsum("nij,nj->ni", track.P, np.cross(track.gyro, lever))
+    iy = np.zeros_like(y)
+    if len(t) > 1:
+        iy[1:] = np.cumsum(0.5 * (y[1:] + y[:-1]) * np.diff(t)[:, None], axis=0)
+
+    def at(tau: FloatArray) -> Array3:
+        out: Array3 = np.column_stack([np.interp(tau, t, iy[:, k]) for k in range(3)])
+        return out
+
+    span = np.maximum(np.asarray(t_b, float) - np.asarray(t_a, float), 1e-9)
+    out: Array3 = (at(t_b) - at(t_a)) / span[:, None]
+    return out
 
 
 @dataclass(frozen=True)
@@ -208,12 +236,20 @@ def _vectors(inp: AlignmentInputs, track: GyroTrack, opts: AlignOptions) -> _Vec
     gv = _gnss_velocity(inp, opts.motion_interval_s)
     if gv is None:
         return None
-    tau, v, var_v = gv
+    tau, v, var_v, spans = gv
     if len(tau) < 4:
         return None
-    P = track.rotation_at(tau)
     lever = np.asarray(inp.lever_arm, float)
-    body = track.force_integral_at(tau) + np.einsum("nij,nj->ni", P, np.cross(track.rate_at(tau), lever))
+    if spans is None:
+        P = track.rotation_at(tau)
+        body = track.force_integral_at(tau) + np.einsum("nij,nj->ni", P, np.cross(track.rate_at(tau), lever))
+    else:
+        # a differenced velocity is the mean over its span: matched with the IMU's mean there, at the
+        # span's middle (gravity is linear in time); an instantaneous model of a 4 s mean in a
+        # manoeuvre left residuals of 60-170x the noise on the DJI segments that start in the air
+        tau = 0.5 * (spans[0] + spans[1])
+        P = track.rotation_at(tau)
+        body = _interval_means(track, lever, spans[0], spans[1])
     dt = np.diff(tau)
     g = np.array([0.0, 0.0, -inp.gravity])
     u0 = np.diff(v, axis=0) - g * dt[:, None]
