@@ -386,15 +386,25 @@ def solve_ekf(flight: Flight | FlightStreams, rig: Rig, options: EkfOptions | No
     return with_noise_scale(Solution(trajectory=traj, method=Method.EKF, timings_s=timings, diagnostics=diag), ns)
 
 
+END_RUN_MIN_REJECTED = 3
+"""Least number of consecutive rejections at the end of the record that count as lost aiding."""
+
+END_RUN_MIN_S = 2.0
+"""Least span of those rejections [s]."""
+
+
 def lost_aiding(diag: Mapping[str, Any], reopen_gate_s: float) -> str | None:
-    """One line naming the streams the gate had to force back in, or None.
+    """One line naming the streams the gate had to force back in or that it rejected to the end, or None.
 
     A stream forced back in (``<stream>_forced``) rejected every measurement for ``reopen_gate_s``:
     the filter's state and its aiding disagreed far beyond the filter's covariance for that long.
     Either the state went wrong (its covariance then understates its error, before and after the
     forced update) or the aiding was faulty for that long; the filter cannot tell which, and its
-    sigmas around those times are not to be trusted. An honest filter rejects about
-    ``1 - gate_probability`` of its measurements and is never forced.
+    sigmas around those times are not to be trusted. A stream whose last
+    :data:`END_RUN_MIN_REJECTED` or more measurements, over at least :data:`END_RUN_MIN_S`, were all
+    rejected (``<stream>_rejected_to_end``) is the same disagreement cut short by the end of the
+    record, where no forced update comes. An honest filter rejects about ``1 - gate_probability``
+    of its measurements, about one in a thousand, so three in a row at random is a one in 10^9 event.
     """
     parts = []
     for key, n in diag.items():
@@ -402,13 +412,25 @@ def lost_aiding(diag: Mapping[str, Any], reopen_gate_s: float) -> str | None:
             continue
         name = key[: -len("_forced")]
         used, rejected = int(diag.get(f"{name}_used", 0)), int(diag.get(f"{name}_rejected", 0))
-        parts.append(f"{name} {n} time(s) ({rejected} of {used + rejected} rejected)")
+        parts.append(
+            f"{name} {n} time(s) ({rejected} of {used + rejected} rejected) forced back in after rejecting every "
+            f"measurement for {reopen_gate_s:g} s"
+        )
+    for key, run in diag.items():
+        if not key.endswith("_rejected_to_end"):
+            continue
+        t_from, t_last, n_run = run
+        if n_run >= END_RUN_MIN_REJECTED and t_last - t_from >= END_RUN_MIN_S:
+            name = key[: -len("_rejected_to_end")]
+            parts.append(
+                f"{name} rejected every measurement from t={t_from:.2f} s to the end "
+                f"({n_run}, the last at t={t_last:.2f} s)"
+            )
     if not parts:
         return None
     return (
-        f"ekf: the filter lost its aiding: {', '.join(parts)} forced back in after rejecting every "
-        f"measurement for {reopen_gate_s:g} s; its sigmas understate its error around those times (a "
-        "wrong state the gate kept out, or faulty aiding); the factor-graph methods (combined, batch) "
+        f"ekf: the filter lost its aiding: {'; '.join(parts)}; its sigmas understate its error around those "
+        "times (a wrong state the gate kept out, or faulty aiding); the factor-graph methods (combined, batch) "
         "re-linearize the whole flight"
     )
 
@@ -626,6 +648,10 @@ def _run(
         diag[f"{name}_rejected"] = gt.rejected
         if gt.forced:
             diag[f"{name}_forced"] = gt.forced
+        if gt.run_start_s is not None:
+            # the stream rejected every measurement from run_start_s to the end of the record
+            n_end = sum(1 for x in gt.times if x >= gt.run_start_s)
+            diag[f"{name}_rejected_to_end"] = (float(gt.run_start_s), float(gt.times[-1]), n_end)
         rejected_t[name] = gt.times
     diag["rejected_t_s"] = rejected_t
     return out, diag
