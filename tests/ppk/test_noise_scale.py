@@ -287,3 +287,36 @@ def test_a_solve_still_descending_keeps_the_factors(mf, monkeypatch) -> None:  #
     assert set(ns.factors.values()) == {1.0}, ns.factors
     assert not ns.converged
     assert any("still descending" in n for n in ns.notes), ns.notes
+
+
+def test_prior_inflation_rule() -> None:
+    from scipy.stats import chi2
+
+    from fgnav.ppk.problem.noise import PRIOR_TEST_PROBABILITY, prior_inflation
+
+    thr = float(chi2.ppf(PRIOR_TEST_PROBABILITY, 3.0))
+    assert prior_inflation(0.9 * thr, 3.0) == 1.0  # within what a right prior gives
+    assert prior_inflation(27.0, 3.0) == pytest.approx(3.0)  # (3 sigma per axis) -> x3
+    assert prior_inflation(1e6, 3.0) == 10.0  # at most x10 a step
+    assert prior_inflation(50.0, 0.2) == 1.0  # the flight does not determine the bias
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3, 4])
+def test_a_gyro_bias_prior_that_is_too_tight_is_raised(seed: int) -> None:
+    # the simulated gyro biases are drawn with 0.8 deg/s per axis; the rig says 0.2 deg/s (a
+    # datasheet's "typical", as on the Xsens DOT segments, whose bias is 0.85 deg/s on x)
+    deg = np.pi / 180.0
+    mf = in_air_flight(seed, speed=5.0, crab_deg=0.0, duration_s=60.0, noise=MultirotorNoise(gyro_bias=0.8 * deg))
+    tight = dataclasses.replace(mf.rig, imu=dataclasses.replace(mf.rig.imu, gyro_bias_sigma=0.2 * deg))
+    from fgnav.ppk.measurements import as_streams
+    from fgnav.ppk.problem.options import ProblemOptions
+
+    ns = estimate_noise_scale(as_streams(mf.flight), tight, ProblemOptions())
+    # measured on seeds 1-4: x2.05, 2.09, 5.22, 4.09
+    assert 1.8 < ns.factors["gyro_bias_prior"] < 8.0, ns.factors
+    assert any(n.startswith("noise scale: gyro_bias_prior x") for n in ns.notes)
+    rig2, _ = apply_noise_scale(tight, collect(mf.flight, tight), ns.factors)
+    assert rig2.imu.gyro_bias_sigma == pytest.approx(0.2 * deg * ns.factors["gyro_bias_prior"])
+    # the rig that states the simulated spread keeps its prior
+    right = estimate_noise_scale(as_streams(mf.flight), mf.rig, ProblemOptions())
+    assert "gyro_bias_prior" not in right.factors, right.factors

@@ -72,12 +72,31 @@ def test_withheld_windows_by_the_default_method(walk) -> None:  # type: ignore[n
     assert float(np.mean(np.abs(ant0.enu_p - enu) <= 2.0 * ant0.sigma_p)) < 0.80
 
 
-def test_a_wrong_gyro_bias_prior_is_flagged_not_hidden(walk) -> None:  # type: ignore[no-untyped-def]
-    """The template's residual gyro bias sigma (10 deg/h) for this MEMS logger: the passes disagree
-    beyond their sigmas over a quarter of the walk and the fused output says so (measured: 142 of
-    533 keyframes flagged, against 8 with the published-order 720 deg/h)."""
+def test_a_wrong_gyro_bias_prior_is_widened_from_the_walk(walk) -> None:  # type: ignore[no-untyped-def]
+    """The template's residual gyro bias sigma (10 deg/h) for this MEMS logger, whose rig states
+    720 deg/h: the noise estimation widens the start prior (measured x40.7, to 407 deg/h) and the
+    fused output is as with the published rig (8 of 533 keyframes flagged by the separation check
+    either way; 142 before the prior was estimated, as below)."""
     rig = load_rig(RIG)
     tight = dataclasses.replace(rig, imu=dataclasses.replace(rig.imu, gyro_bias_sigma=np.radians(10.0) / 3600.0))
     sol = ppk.solve(walk, tight)
+    f = sol.diagnostics["noise_scale"]
+    assert 20.0 < f["gyro_bias_prior"] < 100.0, f
+    assert "gyro_bias_prior" not in ppk.solve(walk, rig).diagnostics["noise_scale"]
+    assert sol.diagnostics["separation_flagged"] < 0.05 * len(sol.trajectory.t_s)
+    assert "gyro_bias_prior x" in sol.trajectory.meta["notes"]
+
+
+def test_a_wrong_gyro_bias_prior_kept_is_flagged_not_hidden(walk) -> None:  # type: ignore[no-untyped-def]
+    """The same tight prior kept as written (the other factors given, as estimated): the passes
+    disagree beyond their sigmas over a quarter of the walk and the fused output says so
+    (measured: 142 of 533 keyframes flagged, against 8 with the published-order 720 deg/h)."""
+    rig = load_rig(RIG)
+    tight = dataclasses.replace(rig, imu=dataclasses.replace(rig.imu, gyro_bias_sigma=np.radians(10.0) / 3600.0))
+    factors = {k: v for k, v in ppk.solve(walk, tight).diagnostics["noise_scale"].items() if k != "gyro_bias_prior"}
+    wo = WindowOptions()
+    opts = dataclasses.replace(wo, problem=dataclasses.replace(wo.problem, noise_scale=factors))
+    sol = ppk.solve(walk, tight, options=opts)
+    assert "gyro_bias_prior" not in sol.diagnostics["noise_scale"]
     assert sol.diagnostics["separation_flagged"] > 0.15 * len(sol.trajectory.t_s)
     assert sol.diagnostics["separation_spans"]

@@ -40,10 +40,12 @@ import gtsam
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from scipy.stats import chi2
 
 from fgnav._blas import single_threaded
 from fgnav._typing import FloatArray
 from fgnav.errors import SolverError
+from fgnav.ppk.keys import B
 from fgnav.ppk.lm import LmParams, LmStatus, optimize_descending
 from fgnav.ppk.measurements import Measurements, correlated_inflation
 from fgnav.rig import Rig
@@ -60,6 +62,15 @@ _Components = Mapping[str, "FloatArray | Sequence[FloatArray]"]
 """IMU group -> each preintegrated factor's covariance component (15 x 15; a list or a stack)."""
 
 IMU_GROUPS = ("accel", "gyro", "accel_bias", "gyro_bias")
+PRIOR_GROUPS = ("gyro_bias_prior",)
+"""The start prior of the gyro bias (``fgnav.ppk.problem.bias_prior_sigma``: the rig's residual
+bias sigma and the calibration's): raised, never lowered, when the flight's bias estimate is
+beyond it (:func:`prior_inflation`). The accelerometer's (``accel_bias_prior``, applied when given
+in the options) is not estimated: at the start its bias trades with the tilt (a log attitude's or
+the alignment's), so a conflict there does not say which prior is wrong; raised from the data it
+moved the Husky's pitch 0.8 -> 2.2 deg off its IMU's own and ansfl StraightLine 0.040 -> 0.059 m."""
+PRIOR_TEST_PROBABILITY = 0.99
+"""A bias prior is raised only when its whitened residual exceeds this chi-square quantile."""
 GNSS_GROUPS = ("gnss_pos", "gnss_up", "gnss_vel")
 NHC_GROUPS = ("nhc_lateral", "nhc_vertical")
 """The non-holonomic constraint's two components (``rig.nonholonomic.sigma``)."""
@@ -112,6 +123,28 @@ def check_factors(factors: Mapping[str, float] | None, *, where: str) -> None:
             raise SolverError(f"{where}[{k!r}]: expected a positive number, found {v!r}")
 
 
+def _scaled3(v: tuple[float, float, float], f: float) -> tuple[float, float, float]:
+    return (float(v[0]) * f, float(v[1]) * f, float(v[2]) * f)
+
+
+def prior_inflation(q: float, redundancy: float) -> float:
+    """Sigma multiplier of a bias prior from its whitened squared residual ``q`` (1: keep it).
+
+    ``q`` is ``sum (b_i / sigma_i)^2`` over the prior's axes at the flight's solution and its
+    expectation, with the prior right, is the prior's redundancy ``r`` (``tr(P B)``: about one
+    per axis the flight determines, zero for an axis it does not). The prior is raised to
+    ``sqrt(q / r)`` (at most x10 a step) only when ``q`` exceeds the chi-square quantile
+    :data:`PRIOR_TEST_PROBABILITY` for ``r`` degrees of freedom, and never lowered: three rows
+    cannot tell a lucky small bias from a tight IMU, and a prior that is too wide costs little,
+    one too tight (the flight's bias far beyond it) makes every method confident and wrong.
+    """
+    if redundancy < 0.5 or not math.isfinite(q):
+        return 1.0
+    if q <= float(chi2.ppf(PRIOR_TEST_PROBABILITY, redundancy)):
+        return 1.0
+    return min(math.sqrt(q / redundancy), 10.0)
+
+
 def apply_noise_scale(rig: Rig, meas: Measurements, factors: Mapping[str, float] | None) -> tuple[Rig, Measurements]:
     """The rig and measurements with every sigma multiplied by its group's factor (missing: 1)."""
     if not factors:
@@ -124,6 +157,15 @@ def apply_noise_scale(rig: Rig, meas: Measurements, factors: Mapping[str, float]
         accelerometer_random_walk=rig.imu.accelerometer_random_walk * f.get("accel_bias", 1.0),
         gyroscope_random_walk=rig.imu.gyroscope_random_walk * f.get("gyro_bias", 1.0),
     )
+    fa, fg = f.get("accel_bias_prior", 1.0), f.get("gyro_bias_prior", 1.0)
+    if fa != 1.0 or fg != 1.0:
+        imu = dataclasses.replace(
+            imu,
+            accel_bias_sigma=imu.accel_bias_sigma * fa,
+            gyro_bias_sigma=imu.gyro_bias_sigma * fg,
+            accel=dataclasses.replace(imu.accel, bias_sigma=_scaled3(imu.accel.bias_sigma, fa)),
+            gyro=dataclasses.replace(imu.gyro, bias_sigma=_scaled3(imu.gyro.bias_sigma, fg)),
+        )
     nh = rig.nonholonomic
     f_lat, f_vert = (f.get(g, 1.0) for g in NHC_GROUPS)
     rig2 = dataclasses.replace(
@@ -341,6 +383,12 @@ def _system_at(pb: Problem, values: gtsam.Values, state: Any, comps: _Components
     imu_R: list[np.ndarray] = []
     for i in range(graph.size()):
         f = graph.at(i)
+        if isinstance(f, gtsam.PriorFactorConstantBias):
+            # the start prior of the bias: [accelerometer, gyroscope] rows, whitened per axis
+            first = sysm.add(f.linearize(values), None)
+            if sysm.n_rows - first == 6:
+                sysm.groups.setdefault("gyro_bias_prior", []).append((first + 3, 3))
+            continue
         first = sysm.add(f.linearize(values), None)
         if isinstance(f, gtsam.CombinedImuFactor):
             j = int(gtsam.Symbol(int(f.keys()[0])).index())
@@ -553,6 +601,7 @@ def estimate_noise_scale(
     base_comps: dict[str, FloatArray] | None = None
     base_f: dict[str, float] = {}
     split_up = True
+    prior_est: dict[str, FloatArray] = {}
     for it in range(1, max_iterations + 1):
         pb = build_problem(flight, rig, dataclasses.replace(base, noise_scale=factors))
         if factors is None:
@@ -624,11 +673,32 @@ def estimate_noise_scale(
                     )
             change = max(change, abs(new / factors[g] - 1.0))
             factors[g] = new
+        for g in PRIOR_GROUPS:
+            if g not in step.groups:
+                continue
+            k = step.groups.index(g)
+            up = prior_inflation(float(step.q[k]), float(step.redundancy[k]))
+            if up > 1.0:
+                cur = factors.get(g, 1.0)
+                new = min(cur * up, MAX_FACTOR)
+                change = max(change, abs(new / cur - 1.0))
+                factors[g] = new
+                red[g] = float(step.redundancy[k])
+                prior_est[g] = np.asarray(values.atConstantBias(B(pb.start_node)).gyroscope(), float)
         logger.info("noise scale iteration %d: %s (max change %.1f %%)", it, _fmt(factors), 100 * change)
         if change < tolerance:
             converged = True
             break
     assert factors is not None
+    for g, b in prior_est.items():
+        deg = 180.0 / math.pi
+        notes.append(
+            f"noise scale: {g} x{factors[g]:.1f}: the flight's gyro bias at the start "
+            f"({', '.join(f'{x * deg:+.3g}' for x in b)} deg/s) is beyond the rig's residual bias sigma "
+            f"({rig.imu.gyro_bias_sigma * deg:.3g} deg/s); the start prior is widened (raise the rig's "
+            "gyroscope residual_bias_sigma_deg_h if this IMU is like that)"
+        )
+        logger.warning("%s", notes[-1])
     for g, v in factors.items():
         if v in (MIN_FACTOR, MAX_FACTOR):
             notes.append(f"noise scale: {g} at the bound x{v:g}: the rig or the data of {g} is broken")
