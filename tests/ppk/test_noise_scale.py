@@ -314,7 +314,10 @@ def test_a_gyro_bias_prior_that_is_too_tight_is_raised(seed: int) -> None:
     ns = estimate_noise_scale(as_streams(mf.flight), tight, ProblemOptions())
     # measured on seeds 1-4: x2.05, 2.09, 5.22, 4.09
     assert 1.8 < ns.factors["gyro_bias_prior"] < 8.0, ns.factors
-    assert any(n.startswith("noise scale: gyro_bias_prior x") for n in ns.notes)
+    note = next(n for n in ns.notes if n.startswith("noise scale: gyro_bias_prior x"))
+    # the note gives the value to write in the rig (deg/h), the widened sigma
+    wider = 0.2 * 3600.0 * ns.factors["gyro_bias_prior"]
+    assert f"residual_bias_sigma_deg_h: {wider:.0f})" in note, note
     rig2, _ = apply_noise_scale(tight, collect(mf.flight, tight), ns.factors)
     assert rig2.imu.gyro_bias_sigma == pytest.approx(0.2 * deg * ns.factors["gyro_bias_prior"])
     # the rig that states the simulated spread keeps its prior

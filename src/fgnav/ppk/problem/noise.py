@@ -695,8 +695,9 @@ def estimate_noise_scale(
         notes.append(
             f"noise scale: {g} x{factors[g]:.1f}: the flight's gyro bias at the start "
             f"({', '.join(f'{x * deg:+.3g}' for x in b)} deg/s) is beyond the rig's residual bias sigma "
-            f"({rig.imu.gyro_bias_sigma * deg:.3g} deg/s); the start prior is widened (raise the rig's "
-            "gyroscope residual_bias_sigma_deg_h if this IMU is like that)"
+            f"({rig.imu.gyro_bias_sigma * deg:.3g} deg/s); the start prior is widened to "
+            f"{rig.imu.gyro_bias_sigma * deg * factors[g]:.3g} deg/s (if this IMU is like that, write it in the rig: "
+            f"gyroscope residual_bias_sigma_deg_h: {rig.imu.gyro_bias_sigma * deg * factors[g] * 3600.0:.0f})"
         )
         logger.warning("%s", notes[-1])
     for g, v in factors.items():
