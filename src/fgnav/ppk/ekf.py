@@ -14,6 +14,7 @@ plus fill epochs in gaps longer than ``max_step_s``), 1-sigma from ``P``.
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import functools
 import logging
@@ -650,7 +651,7 @@ def _run(
             diag[f"{name}_forced"] = gt.forced
         if gt.run_start_s is not None:
             # the stream rejected every measurement from run_start_s to the end of the record
-            n_end = sum(1 for x in gt.times if x >= gt.run_start_s)
+            n_end = len(gt.times) - bisect.bisect_left(gt.times, gt.run_start_s)  # the times are in order
             diag[f"{name}_rejected_to_end"] = (float(gt.run_start_s), float(gt.times[-1]), n_end)
         rejected_t[name] = gt.times
     diag["rejected_t_s"] = rejected_t

@@ -112,9 +112,12 @@ def _window_acceleration(inp: AlignmentInputs, v: np.ndarray, lo: float, hi: flo
 
     The larger of the net (first to last velocity) and the RMS over successive velocities at least
     1 s apart, each pair's noise variance taken off (receiver velocities: their sigmas; velocities
-    differenced from fixes over about 1 s: twice the fixes' variance). The RMS sees a manoeuvre
-    whose acceleration reverses inside the span, where the net change is small while the body's
-    mean specific force is far from the vertical.
+    differenced from fixes: twice the fixes' variance, a difference over 1 s). The RMS sees a
+    manoeuvre whose acceleration reverses inside the span, where the net change is small while the
+    body's mean specific force is far from the vertical. The differences' exact spans (0.8 s at
+    5 Hz, 2 s at 1 Hz) were tried: they take off more at 5 Hz and left the averaged tilt's
+    error/sigma RMS at 1.53 instead of 0.96 (``tests/ppk/test_align_manoeuvre.py``); the
+    acceleration between velocities 1 s apart only approximates what the averaging misses.
     """
     assert inp.gnss_t_s is not None
     sel = np.flatnonzero((inp.gnss_t_s >= lo) & (inp.gnss_t_s <= hi) & np.isfinite(v).all(axis=1))

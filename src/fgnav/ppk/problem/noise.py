@@ -383,14 +383,11 @@ def _system_at(pb: Problem, values: gtsam.Values, state: Any, comps: _Components
     imu_R: list[np.ndarray] = []
     for i in range(graph.size()):
         f = graph.at(i)
-        if isinstance(f, gtsam.PriorFactorConstantBias):
-            # the start prior of the bias: [accelerometer, gyroscope] rows, whitened per axis
-            first = sysm.add(f.linearize(values), None)
-            if sysm.n_rows - first == 6:
-                sysm.groups.setdefault("gyro_bias_prior", []).append((first + 3, 3))
-            continue
         first = sysm.add(f.linearize(values), None)
-        if isinstance(f, gtsam.CombinedImuFactor):
+        if isinstance(f, gtsam.PriorFactorConstantBias) and sysm.n_rows - first == 6:
+            # the start prior of the bias: [accelerometer, gyroscope] rows, whitened per axis
+            sysm.groups.setdefault("gyro_bias_prior", []).append((first + 3, 3))
+        elif isinstance(f, gtsam.CombinedImuFactor):
             j = int(gtsam.Symbol(int(f.keys()[0])).index())
             model = f.noiseModel()
             if not isinstance(model, gtsam.noiseModel.Gaussian):  # preintegrated factors carry their full covariance
@@ -646,7 +643,7 @@ def estimate_noise_scale(
         rho = gnss_autocorrelation(pb, values)
         change = 0.0
         for g, th, r, good in zip(step.groups, step.theta, step.redundancy, step.ok, strict=True):
-            if g not in factors:
+            if g not in factors or g in PRIOR_GROUPS:  # the priors are tested below, never lowered
                 continue
             red[g] = float(r)
             nrows[g] = int(pb.rows.node_gnss.size) if g.startswith("gnss") else 0
