@@ -141,3 +141,38 @@ def test_pinv_psd_keeps_a_large_variance_next_to_a_stiff_bias(rng: np.random.Gen
     z = info.copy()
     z[3, :], z[:, 3] = 0.0, 0.0
     assert np.all(np.isfinite(pinv_psd(z[None]))) and pinv_psd(z[None])[0][3, 3] > 1e10
+
+
+def test_pinv_psd_cholesky_path_matches_the_eigen_path_and_leaves_the_floor_to_it(rng: np.random.Generator) -> None:
+    """The Cholesky inverse (the fast path) agrees with the floored eigen-decomposition where the
+    floor does not act, and every matrix it would get wrong (singular, nearly singular, not
+    finite) goes the eigen path, also inside a chunk whose other matrices are fine."""
+    from fgnav.ppk import marginalize as mz
+
+    n, d = 2 * mz.CHOLESKY_CHUNK + 37, 21
+    A = rng.normal(size=(n, d, d + 4))
+    M = A @ np.swapaxes(A, 1, 2)
+    M[::5] *= np.outer(np.logspace(-6, 6, d), np.logspace(-6, 6, d))  # badly scaled, well conditioned
+    B = rng.normal(size=(n, d, 4))
+    sing = np.arange(n) % 97 == 3
+    M[sing] = (B @ np.swapaxes(B, 1, 2))[sing]  # rank 4
+    near = (np.arange(n) % 89 == 6) & (np.arange(n) % 5 != 0) & ~sing
+    lam, U = np.linalg.eigh(M[near])
+    lam[:, 0] = lam[:, -1] * 1e-13  # below the trace bound, above the floor
+    M[near] = (U * lam[:, None, :]) @ np.swapaxes(U, 1, 2)
+
+    def eigen_path(M: np.ndarray) -> np.ndarray:
+        dg = np.einsum("...ii->...i", M)
+        s = 1.0 / np.sqrt(dg)
+        return mz._inv_eigh(M * s[..., :, None] * s[..., None, :]) * s[..., :, None] * s[..., None, :]
+
+    got, ref = mz.pinv_psd(M), eigen_path(M)
+    ok = ~(sing | near)
+    np.testing.assert_allclose(got[ok], ref[ok], rtol=1e-7, atol=0)
+    # the floored ones are the eigen path's own result, bit for bit
+    np.testing.assert_array_equal(got[sing | near], ref[sing | near])
+    # an inverse of a well-conditioned matrix is one
+    plain = np.flatnonzero(ok & (np.arange(n) % 5 != 0))[:5]
+    np.testing.assert_allclose(got[plain] @ M[plain], np.broadcast_to(np.eye(d), (5, d, d)), atol=1e-8)
+    # one matrix and a stack of one give the same
+    np.testing.assert_array_equal(mz.pinv_psd(M[0]), mz.pinv_psd(M[:1])[0])

@@ -208,11 +208,59 @@ def pinv_psd(M: FloatArray) -> FloatArray:
     d = np.einsum("...ii->...i", M)
     s = np.where(d > 0, 1.0 / np.sqrt(np.where(d > 0, d, 1.0)), 1.0)
     Ms = M * s[..., :, None] * s[..., None, :]
+    inv = _inv_well_conditioned(Ms)
+    out: FloatArray = inv * s[..., :, None] * s[..., None, :]
+    return out
+
+
+CHOLESKY_CHUNK = 256
+"""Matrices per batched Cholesky in :func:`_inv_well_conditioned` (a failure sends its chunk to ``eigh``)."""
+
+CHOLESKY_MAX_TRACE = 1e8
+"""Largest trace of a unit-diagonal matrix's inverse taken from its Cholesky factor: its smallest
+eigenvalue is then above ``1 / 1e8``, far from the ``1e-14`` floor of :func:`pinv_psd`, where the
+two inverses agree to rounding (a condition number below ``d * 1e8``)."""
+
+
+def _inv_well_conditioned(Ms: FloatArray) -> FloatArray:
+    """:func:`pinv_psd`'s inverse of unit-diagonal matrices: Cholesky where well conditioned, else ``eigh``.
+
+    The eigen-decomposition costs about four times a Cholesky inverse on a stack of 15-24 dim
+    matrices (0.3 s of the 0.42 s of the two-filter fusion of a 600 s flight). The result is the
+    same where the floor does not act: a matrix is taken from its Cholesky factor only when the
+    factorization succeeds and the trace of the inverse (at least its largest eigenvalue) is
+    below :data:`CHOLESKY_MAX_TRACE`; the others go through ``eigh`` with the floor.
+    """
+    shape = Ms.shape
+    flat = Ms.reshape((-1, *shape[-2:])) if Ms.ndim >= 2 else Ms
+    if flat.ndim != 3 or flat.shape[-1] == 0:
+        return _inv_eigh(Ms)
+    n, dim = flat.shape[0], flat.shape[-1]
+    out = np.empty_like(flat)
+    eye = np.eye(dim)
+    for a in range(0, n, CHOLESKY_CHUNK):
+        part = flat[a : a + CHOLESKY_CHUNK]
+        try:
+            if not np.isfinite(part).all():
+                raise np.linalg.LinAlgError("not finite")
+            L = np.linalg.cholesky(part)
+            Li = np.linalg.solve(L, np.broadcast_to(eye, part.shape))
+            inv = np.swapaxes(Li, -1, -2) @ Li
+            bad = ~(np.einsum("...ii->...", inv) <= CHOLESKY_MAX_TRACE)
+        except np.linalg.LinAlgError:
+            inv, bad = np.empty_like(part), np.ones(len(part), bool)
+        if bad.any():
+            inv[bad] = _inv_eigh(part[bad])
+        out[a : a + CHOLESKY_CHUNK] = inv
+    return out.reshape(shape)
+
+
+def _inv_eigh(Ms: FloatArray) -> FloatArray:
+    """Pseudo-inverses through the eigen-decomposition, eigenvalues floored at 1e-14 of the largest."""
     lam, U = np.linalg.eigh(Ms)
     floor = np.maximum(lam.max(axis=-1, initial=0.0), 1e-300) * 1e-14
     inv: FloatArray = (U / np.maximum(lam, floor[..., None])[..., None, :]) @ np.swapaxes(U, -1, -2)
-    out: FloatArray = inv * s[..., :, None] * s[..., None, :]
-    return out
+    return inv
 
 
 def subset_values(values: gtsam.Values, keys: Iterable[int]) -> gtsam.Values:
