@@ -243,7 +243,10 @@ def optimize(
         promised = 0.0
         indeterminate = 0
         while lam <= p.lambda_max:
-            damped = gfg.clone()
+            # the same factors (shared, never modified by the elimination), not copies: clone() copied
+            # every factor at every damping (10 ms per 3000 keyframes)
+            damped = gtsam.GaussianFactorGraph()
+            damped.push_back(gfg)
             damped.push_back(damping(lam))
             try:
                 delta = damped.optimize(ordering)

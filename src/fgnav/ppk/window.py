@@ -599,20 +599,25 @@ def _sweep(
     return [*linear_prior(D, values)]
 
 
-_Pending = tuple[str, int, FloatArray, FloatArray, gtsam.Pose3, FloatArray, FloatArray, FloatArray | None]
+_Pending = tuple[str, int, FloatArray, FloatArray, gtsam.Pose3, FloatArray, FloatArray, FloatArray | None, bool]
 """A causal estimate to solve: kind, keyframe, information matrix and vector, linearization point
-(pose, velocity, bias, the shared states or None when they are not recorded with it)."""
+(pose, velocity, bias, the shared states or None when they are not recorded with it), and whether
+the G state's stationary prior is still to be inserted into the system (:func:`_insert_priors`)."""
 
 
-def _insert_prior(H: FloatArray, eta: FloatArray, at: int, info_diag: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """The system with new independent variables of information ``diag(info_diag)`` inserted at index ``at``."""
-    n, k = H.shape[0], len(info_diag)
+def _insert_priors(H: FloatArray, eta: FloatArray, at: int, info_diag: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Systems ``H`` (m, n, n), ``eta`` (m, n) with independent variables of information ``diag(info_diag)`` added.
+
+    The new variables go in at index ``at``; the stack is done at once (one call per flush, not
+    one per keyframe: 0.15 s of a 600 s pass's marginalization).
+    """
+    m, n, k = H.shape[0], H.shape[1], len(info_diag)
     idx = np.r_[0:at, at + k : n + k]
-    H2 = np.zeros((n + k, n + k))
-    H2[np.ix_(idx, idx)] = H
-    H2[at : at + k, at : at + k] = np.diag(info_diag)
-    e2 = np.zeros(n + k)
-    e2[idx] = eta
+    H2 = np.zeros((m, n + k, n + k))
+    H2[:, idx[:, None], idx[None, :]] = H
+    H2[:, at : at + k, at : at + k] = np.diag(info_diag)
+    e2 = np.zeros((m, n + k))
+    e2[:, idx] = eta
     return H2, e2
 
 
@@ -763,11 +768,9 @@ class _Recorder:
         if joint:
             parts = [values.atVector(k) for k in ks[3:]]
             if with_g and not held:  # the stationary prior of the error state, independent of the rest
-                assert self.g_sigma is not None
-                H, eta = _insert_prior(H, eta, self.g_at, self.g_sigma**-2)
-                parts.append(np.zeros(3))
+                parts.append(np.zeros(3))  # (inserted into the system at the flush, all at once)
             c = np.concatenate(parts) if parts else np.zeros(0)
-        self.pending.append((kind, j, H, eta, pose, v, bias, c))
+        self.pending.append((kind, j, H, eta, pose, v, bias, c, bool(joint and with_g and not held)))
 
     def flush(self) -> None:
         """Solve the causal estimates taken since the last flush, all at once (:func:`marginals_from_hessians`)."""
@@ -784,7 +787,18 @@ class _Recorder:
         group: list[_Pending],
         joint: bool,
     ) -> None:
-        kinds, nodes, Hs, etas, poses, vs, biases, cs = zip(*group, strict=True)
+        kinds, nodes, Hs_, etas_, poses, vs, biases, cs, inserts = zip(*group, strict=True)
+        Hs, etas = list(Hs_), list(etas_)
+        if any(inserts):  # the G states' stationary priors, per system size at once
+            assert self.g_sigma is not None
+            info_g = self.g_sigma**-2
+            for n_sys in sorted({Hs[i].shape[0] for i in range(len(Hs)) if inserts[i]}):
+                idx = [i for i in range(len(Hs)) if inserts[i] and Hs[i].shape[0] == n_sys]
+                H2, e2 = _insert_priors(
+                    np.stack([Hs[i] for i in idx]), np.stack([etas[i] for i in idx]), self.g_at, info_g
+                )
+                for m, i in enumerate(idx):
+                    Hs[i], etas[i] = H2[m], e2[m]
         d = STATE_DIM + (self.m if joint else 0)
         delta, C, info = marginals_from_hessians(Hs, etas, d)
         R = np.array([pose.rotation().matrix() for pose in poses])
