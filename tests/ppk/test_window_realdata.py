@@ -80,3 +80,31 @@ def test_path_11_untimed_noise_scale_names_the_likely_cause(shared_data: Path) -
     ns = estimate_noise_scale(af.flight.typed(), load_rig(RIGS / "ansfl_xsens_dot.yaml"), BatchOptions())
     assert ns.factors["gnss_pos"] > 10.0, ns.factors
     assert any("fgnav calib time" in n and "gnss_pos x" in n for n in ns.notes), ns.notes
+
+
+def test_first_window_is_optimized_until_it_stops_descending(shared_data: Path) -> None:
+    """A pass whose first window holds the whole flight, started with the heading unknown (yaw 0
+    with 180 deg: Horizontal/path_11 without its IMU offset, which no source aligns).
+
+    From there the first window needs more than the 50 bootstrap iterations. Judged where it
+    stopped (still descending), the forward pass was 26 deg off the record's heading (median) and
+    the output 2.03 / 5.84 m mean / max off horizontally; optimized on while it descends (as the
+    batch smoother), 3.6 deg and 1.33 / 3.04 m, the same as when the flight spans two windows.
+    """
+    from realdata import RIGS, ansfl_flight, horizontal_errors
+
+    from fgnav.ppk.window_problem import WindowOptions
+
+    af = ansfl_flight(shared_data, "Horizontal/path_11", 1)
+    rig = load_rig(RIGS / "ansfl_xsens_dot.yaml")
+    opts = WindowOptions(window_nodes=100, step_nodes=80)  # the 56 keyframes in one window
+    sol = ppk.solve(af.flight, rig, method="combined", options=opts)
+    fwd = sol.diagnostics["forward"]
+    assert fwd["steps"] == 1 and not fwd["windows_not_converged"], fwd
+    tr = sol.trajectory
+    t, e, _ = horizontal_errors(tr, af)
+    yaw_ref = np.interp(t, af.truth_t_s, np.unwrap(np.radians(af.truth_yaw_deg)))
+    inside = (tr.t_s >= af.truth_t_s[0]) & (tr.t_s <= af.truth_t_s[-1])
+    dyaw = np.degrees(np.abs(np.angle(np.exp(1j * (tr.rpy[inside, 2] - yaw_ref)))))
+    assert np.median(dyaw) < 8.0, np.median(dyaw)
+    assert e.mean() < 1.6 and e.max() < 4.0, (e.mean(), e.max())

@@ -68,7 +68,7 @@ from fgnav.ppk.fusion import (
     pass_trajectory,
 )
 from fgnav.ppk.keys import B, V, X, key_index
-from fgnav.ppk.lm import LmParams, LmResult, LmStatus, linearize, optimize
+from fgnav.ppk.lm import LmParams, LmResult, LmStatus, linearize, optimize, optimize_descending
 from fgnav.ppk.marginalize import (
     dense_hessian,
     joint_marginal_covariance,
@@ -408,6 +408,12 @@ def _solve_window(
 ) -> _Step:
     graph, blocks = _factors(pb, chain, lo, hi, a, b, priors, state)
     last = [e.key for e in pb.extra]  # flight-wide states: eliminated last
+    if a == 0:
+        # the pass's first window (nothing marginalized yet) starts from the alignment, which may
+        # be far (a heading unknown to 180 deg): as the batch smoother, it is given more runs
+        # while it is still descending at its limit; judging its consistency (and starting the
+        # marginal prior) there would judge the optimizer
+        return _check(pb, blocks, optimize_descending(graph, values, lm, blocks, last_keys=last), opts)
     return _check(pb, blocks, optimize(graph, values, lm, None, blocks, last_keys=last), opts)
 
 
