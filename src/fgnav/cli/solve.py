@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 import click
 
 from fgnav.cli.report import QC_OPTION, echo_report
+from fgnav.cli.summary import diagnostic_lines
 from fgnav.ppk.solution import Method
 
 if TYPE_CHECKING:
@@ -198,7 +199,9 @@ def solve(
     )
     ns = sol.trajectory.meta.get("noise_scale")
     if ns:
-        click.echo(f"  noise scale (sigma multipliers from the data): {ns}")
+        n_it = sol.diagnostics.get("noise_scale_iterations")
+        runs = f", {n_it} solve{'' if n_it == 1 else 's'}" if isinstance(n_it, int) and n_it > 0 else ""
+        click.echo(f"  noise scale (sigma multipliers from the data{runs}): {ns}")
     for r in sol.diagnostics.get("time_offsets", []):
         if r["applied"]:
             click.echo(
@@ -218,15 +221,10 @@ def solve(
         click.echo(f"  {gc['text']}")
     for w in sol.diagnostics.get("time_offset_warnings", []):
         click.echo(f"  warning: {w}")
-    for k, v in diag.items():
-        if k == "separation_spans":
-            assert isinstance(v, list)  # made a list of lines above
-            for line in v:
-                click.echo(f"  forward/backward separation: {line}")
-            continue
-        if k == "gap_check":
-            continue  # its line is above
-        click.echo(f"  {k}: {v}")
+    for line in sol.diagnostics.get("separation_spans", []):
+        click.echo(f"  forward/backward separation: {line}")
+    for line in diagnostic_lines(sol.diagnostics, sol.trajectory.meta):
+        click.echo(f"  {line}")
     if rep is not None:
         echo_report(rep, as_json=False)
 

@@ -408,11 +408,12 @@ def _solve_window(
 ) -> _Step:
     graph, blocks = _factors(pb, chain, lo, hi, a, b, priors, state)
     last = [e.key for e in pb.extra]  # flight-wide states: eliminated last
-    if a == 0:
-        # the pass's first window (nothing marginalized yet) starts from the alignment, which may
-        # be far (a heading unknown to 180 deg): as the batch smoother, it is given more runs
-        # while it is still descending at its limit; judging its consistency (and starting the
-        # marginal prior) there would judge the optimizer
+    if a == 0 and b >= pb.n_nodes:
+        # the whole flight in a window that starts from the alignment (nothing marginalized, no
+        # later window to carry on from it), which may be far (a heading unknown to 180 deg): as
+        # the batch smoother, it is given more runs while it is still descending at its limit.
+        # A first window with more to come is not: the next windows go on converging it (a
+        # 120 s paper flight's backward pass: 80 more iterations, the same output)
         return _check(pb, blocks, optimize_descending(graph, values, lm, blocks, last_keys=last), opts)
     return _check(pb, blocks, optimize(graph, values, lm, None, blocks, last_keys=last), opts)
 
