@@ -38,7 +38,8 @@ def test_solve_summary_reads_as_sentences(tmp_path: Path, flight: tuple[Path, Pa
     bad = [x for x in body if REPR.search(x)]
     assert not bad, bad
     text = "\n".join(body)
-    assert re.search(r"noise scale \(sigma multipliers from the data, \d+ solves?\): gnss_pos=\d\.\d\d", text), text
+    noise = r"noise scale \(sigma multipliers from the data\): gnss_pos=\d\.\d\d.* \(\d+ solves?\)$"
+    assert re.search(noise, text, re.M), text
     if method == "combined":
         for name in ("forward", "backward"):
             m = re.search(rf"^  {name} pass: (\d+) keyframes, (\d+) windows, (\d+) LM iterations", text, re.M)
