@@ -85,3 +85,31 @@ def test_diagnostic_lines_round_and_name_what_went_wrong() -> None:
     assert "some_new_figure: 0.1235" in lines and "some_new_flags: a yes, b 2" in lines
     assert not any("noise_scale" in x or "trajectory" in x for x in lines)
     assert fmt_value(float("nan")) == "nan" and fmt_value([1, 2.5]) == "1; 2.5" and fmt_value({}) == "none"
+
+
+def test_repeated_info_lines_are_shown_once_and_warnings_always() -> None:
+    """The CLI's log filter: the alignment line of every re-solve once, every warning each time."""
+    import io
+    import logging
+
+    from fgnav.cli.main import RepeatedInfoFilter
+
+    stream = io.StringIO()
+    handler = logging.StreamHandler(stream)
+    handler.addFilter(RepeatedInfoFilter())
+    log = logging.getLogger("fgnav.test_repeated_info")
+    log.addHandler(handler)
+    log.setLevel(logging.INFO)
+    log.propagate = False
+    try:
+        for _ in range(8):
+            log.info("alignment: roll/pitch from log attitude (1-sigma %.2f deg)", 1.0)
+        log.info("alignment: roll/pitch from log attitude (1-sigma %.2f deg)", 1.02)
+        for _ in range(3):
+            log.warning("noise scale: gyro at the bound x50")
+    finally:
+        log.removeHandler(handler)
+    lines = stream.getvalue().splitlines()
+    assert lines.count("alignment: roll/pitch from log attitude (1-sigma 1.00 deg)") == 1
+    assert lines.count("alignment: roll/pitch from log attitude (1-sigma 1.02 deg)") == 1
+    assert lines.count("noise scale: gyro at the bound x50") == 3

@@ -84,6 +84,24 @@ def _fail(msg: str, code: int) -> None:
     sys.exit(code)
 
 
+class RepeatedInfoFilter(logging.Filter):
+    """Drop an INFO (or DEBUG) record whose logger and text were already shown; warnings always pass."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._seen: set[tuple[str, str]] = set()
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        """Whether to show ``record``."""
+        if record.levelno >= logging.WARNING:
+            return True
+        key = (record.name, record.getMessage())
+        if key in self._seen:
+            return False
+        self._seen.add(key)
+        return True
+
+
 @click.group(cls=FgnavGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="fgnav")
 @click.option("-v", "--verbose", count=True, help="More log output (-vv for debug).")
@@ -120,6 +138,10 @@ def cli(ctx: click.Context, verbose: int, quiet: bool) -> None:
         # gtsam/matplotlib/dask chatter is not useful at INFO
         for name in ("matplotlib", "distributed", "asyncio", "tornado"):
             logging.getLogger(name).setLevel(logging.WARNING)
+        # a solve re-runs its alignment for each noise-estimation solve, the passes and the checks:
+        # the same INFO line eight times on the ArduCopter log. Each distinct one is shown once
+        for h in logging.getLogger().handlers:
+            h.addFilter(RepeatedInfoFilter())
 
 
 for _mod, _attr in _COMMANDS:
