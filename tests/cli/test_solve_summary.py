@@ -40,6 +40,7 @@ def test_solve_summary_reads_as_sentences(tmp_path: Path, flight: tuple[Path, Pa
     text = "\n".join(body)
     noise = r"noise scale \(sigma multipliers from the data\): gnss_pos=\d\.\d\d.* \(\d+ solves?\)$"
     assert re.search(noise, text, re.M), text
+    assert "not settled" not in text  # the estimation converges on this flight
     if method == "combined":
         for name in ("forward", "backward"):
             m = re.search(rf"^  {name} pass: (\d+) keyframes, (\d+) windows, (\d+) LM iterations", text, re.M)

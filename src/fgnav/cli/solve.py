@@ -200,7 +200,9 @@ def solve(
     ns = sol.trajectory.meta.get("noise_scale")
     if ns:
         n_it = sol.diagnostics.get("noise_scale_iterations")
-        runs = f" ({n_it} solve{'' if n_it == 1 else 's'})" if isinstance(n_it, int) and n_it > 0 else ""
+        unsettled = "; not settled: a factor still moved at the last solve"
+        unsettled = unsettled if sol.diagnostics.get("noise_scale_converged") is False else ""
+        runs = f" ({n_it} solve{'' if n_it == 1 else 's'}{unsettled})" if isinstance(n_it, int) and n_it > 0 else ""
         click.echo(f"  noise scale (sigma multipliers from the data): {ns}{runs}")
     for r in sol.diagnostics.get("time_offsets", []):
         if r["applied"]:

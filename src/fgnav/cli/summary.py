@@ -22,6 +22,7 @@ __all__ = ["diagnostic_lines", "fmt_value"]
 _SHOWN_ELSEWHERE = {
     "noise_scale",
     "noise_scale_iterations",
+    "noise_scale_converged",
     "separation_spans",
     "gap_check",
     "time_offsets",

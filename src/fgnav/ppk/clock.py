@@ -472,7 +472,7 @@ def _with_noise_note(sol: Solution, ns: Any, t_ns: float, inflate: Mapping[str, 
         )
     notes = "; ".join([x for x in str(tr.meta.get("notes", "")).split("; ") if x and x != given] + said)
     traj = dataclasses.replace(tr, meta={**tr.meta, "notes": notes})
-    diag = {**sol.diagnostics, "noise_scale_iterations": ns.iterations}
+    diag = {**sol.diagnostics, "noise_scale_iterations": ns.iterations, "noise_scale_converged": ns.converged}
     tm = {**sol.timings_s, "noise_estimation": t_ns}
     return Solution(trajectory=traj, method=sol.method, timings_s=tm, diagnostics=diag)
 

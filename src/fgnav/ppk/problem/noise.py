@@ -782,7 +782,12 @@ def with_noise_scale(sol: Solution, ns: NoiseScale | None) -> Solution:
     tr = sol.trajectory
     notes = "; ".join(x for x in (str(tr.meta.get("notes", "")), ns.summary(), *ns.notes) if x)
     traj = dataclasses.replace(tr, meta={**tr.meta, "noise_scale": ns.text(), "notes": notes})
-    diag = {**sol.diagnostics, "noise_scale": dict(ns.factors), "noise_scale_iterations": ns.iterations}
+    diag = {
+        **sol.diagnostics,
+        "noise_scale": dict(ns.factors),
+        "noise_scale_iterations": ns.iterations,
+        "noise_scale_converged": ns.converged,
+    }
     return Solution(trajectory=traj, method=sol.method, timings_s=sol.timings_s, diagnostics=diag)
 
 
