@@ -145,8 +145,10 @@ def test_pinv_psd_keeps_a_large_variance_next_to_a_stiff_bias(rng: np.random.Gen
 
 def test_pinv_psd_cholesky_path_matches_the_eigen_path_and_leaves_the_floor_to_it(rng: np.random.Generator) -> None:
     """The Cholesky inverse (the fast path) agrees with the floored eigen-decomposition where the
-    floor does not act, and every matrix it would get wrong (singular, nearly singular, not
-    finite) goes the eigen path, also inside a chunk whose other matrices are fine."""
+    floor does not act, every matrix it would get wrong (singular, nearly singular) goes the eigen
+    path, and the good matrices of a chunk that holds such a one keep the fast path (numpy fails a
+    batched factorization whole: until the stack was halved down to the failing matrix, one
+    singular matrix sent its 255 neighbours to ``eigh``)."""
     from fgnav.ppk import marginalize as mz
 
     n, d = 2 * mz.CHOLESKY_CHUNK + 37, 21
@@ -154,7 +156,7 @@ def test_pinv_psd_cholesky_path_matches_the_eigen_path_and_leaves_the_floor_to_i
     M = A @ np.swapaxes(A, 1, 2)
     M[::5] *= np.outer(np.logspace(-6, 6, d), np.logspace(-6, 6, d))  # badly scaled, well conditioned
     B = rng.normal(size=(n, d, 4))
-    sing = np.arange(n) % 97 == 3
+    sing = (np.arange(n) % 97 == 3) | (np.arange(n) == n - 5)  # one in each chunk at least
     M[sing] = (B @ np.swapaxes(B, 1, 2))[sing]  # rank 4
     near = (np.arange(n) % 89 == 6) & (np.arange(n) % 5 != 0) & ~sing
     lam, U = np.linalg.eigh(M[near])
@@ -169,6 +171,11 @@ def test_pinv_psd_cholesky_path_matches_the_eigen_path_and_leaves_the_floor_to_i
     got, ref = mz.pinv_psd(M), eigen_path(M)
     ok = ~(sing | near)
     np.testing.assert_allclose(got[ok], ref[ok], rtol=1e-7, atol=0)
+    # ... from the Cholesky factor, every one of them (the eigen path gives other last bits); every
+    # chunk here holds a singular matrix
+    assert all(sing[a : a + mz.CHOLESKY_CHUNK].any() for a in range(0, n, mz.CHOLESKY_CHUNK))
+    same = [bool(np.array_equal(g, r)) for g, r in zip(got[ok], ref[ok], strict=True)]
+    assert not any(same), f"{sum(same)} of {len(same)} good matrices went the eigen path"
     # the floored ones are the eigen path's own result, bit for bit
     np.testing.assert_array_equal(got[sing | near], ref[sing | near])
     # an inverse of a well-conditioned matrix is one

@@ -244,7 +244,7 @@ def optimize(
         indeterminate = 0
         while lam <= p.lambda_max:
             # the same factors (shared, never modified by the elimination), not copies: clone() copied
-            # every factor at every damping (10 ms per 3000 keyframes)
+            # every factor at every damping (9.5 ms for 3000 15-column factors)
             damped = gtsam.GaussianFactorGraph()
             damped.push_back(gfg)
             damped.push_back(damping(lam))

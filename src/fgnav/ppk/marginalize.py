@@ -214,7 +214,7 @@ def pinv_psd(M: FloatArray) -> FloatArray:
 
 
 CHOLESKY_CHUNK = 256
-"""Matrices per batched Cholesky in :func:`_inv_well_conditioned` (a failure sends its chunk to ``eigh``)."""
+"""Matrices per batched Cholesky in :func:`_inv_well_conditioned`."""
 
 CHOLESKY_MAX_TRACE = 1e8
 """Largest trace of a unit-diagonal matrix's inverse taken from its Cholesky factor: its smallest
@@ -225,34 +225,46 @@ two inverses agree to rounding (a condition number below ``d * 1e8``)."""
 def _inv_well_conditioned(Ms: FloatArray) -> FloatArray:
     """:func:`pinv_psd`'s inverse of unit-diagonal matrices: Cholesky where well conditioned, else ``eigh``.
 
-    The eigen-decomposition costs about four times a Cholesky inverse on a stack of 15-24 dim
-    matrices (0.3 s of the 0.42 s of the two-filter fusion of a 600 s flight). The result is the
-    same where the floor does not act: a matrix is taken from its Cholesky factor only when the
-    factorization succeeds and the trace of the inverse (at least its largest eigenvalue) is
-    below :data:`CHOLESKY_MAX_TRACE`; the others go through ``eigh`` with the floor.
+    The eigen-decomposition costs 2-3.5 times a Cholesky inverse on stacks of 15-24 dim matrices
+    (0.3 s of the 0.42 s of the two-filter fusion of a 600 s flight). The result is the same where
+    the floor does not act: a matrix is taken from its Cholesky factor only when it is finite, its
+    factorization succeeds and the trace of its inverse (at least its largest eigenvalue) is below
+    :data:`CHOLESKY_MAX_TRACE`; the others go through ``eigh`` with the floor.
     """
-    shape = Ms.shape
-    flat = Ms.reshape((-1, *shape[-2:])) if Ms.ndim >= 2 else Ms
-    if flat.ndim != 3 or flat.shape[-1] == 0:
+    flat = Ms.reshape((-1, *Ms.shape[-2:]))
+    if flat.shape[-1] == 0:
         return _inv_eigh(Ms)
-    n, dim = flat.shape[0], flat.shape[-1]
-    out = np.empty_like(flat)
-    eye = np.eye(dim)
-    for a in range(0, n, CHOLESKY_CHUNK):
-        part = flat[a : a + CHOLESKY_CHUNK]
-        try:
-            if not np.isfinite(part).all():
-                raise np.linalg.LinAlgError("not finite")
-            L = np.linalg.cholesky(part)
-            Li = np.linalg.solve(L, np.broadcast_to(eye, part.shape))
-            inv = np.swapaxes(Li, -1, -2) @ Li
-            bad = ~(np.einsum("...ii->...", inv) <= CHOLESKY_MAX_TRACE)
-        except np.linalg.LinAlgError:
-            inv, bad = np.empty_like(part), np.ones(len(part), bool)
-        if bad.any():
-            inv[bad] = _inv_eigh(part[bad])
-        out[a : a + CHOLESKY_CHUNK] = inv
-    return out.reshape(shape)
+    inv = np.empty_like(flat)
+    bad = np.asarray(~np.isfinite(flat).all(axis=(1, 2)))
+    idx = np.flatnonzero(~bad)
+    for a in range(0, len(idx), CHOLESKY_CHUNK):
+        sel = idx[a : a + CHOLESKY_CHUNK]
+        got, ok = _cholesky_inverse(flat[sel])
+        inv[sel[ok]] = got[ok]
+        bad[sel[~ok]] = True
+    if bad.any():
+        inv[bad] = _inv_eigh(flat[bad])
+    return inv.reshape(Ms.shape)
+
+
+def _cholesky_inverse(M: FloatArray) -> tuple[FloatArray, np.ndarray]:
+    """Inverses of a stack of matrices from their Cholesky factors, and which of them to keep.
+
+    numpy factors a stack at once but fails it whole when one matrix is not positive definite:
+    the stack is then halved until the failing matrices stand alone, so the others keep the
+    fast path.
+    """
+    try:
+        L = np.linalg.cholesky(M)
+    except np.linalg.LinAlgError:
+        if len(M) == 1:
+            return np.empty_like(M), np.zeros(1, bool)
+        h = len(M) // 2
+        (i1, k1), (i2, k2) = _cholesky_inverse(M[:h]), _cholesky_inverse(M[h:])
+        return np.concatenate([i1, i2]), np.concatenate([k1, k2])
+    Li = np.linalg.solve(L, np.broadcast_to(np.eye(M.shape[-1]), M.shape))
+    inv: FloatArray = np.swapaxes(Li, -1, -2) @ Li
+    return inv, np.einsum("...ii->...", inv) <= CHOLESKY_MAX_TRACE
 
 
 def _inv_eigh(Ms: FloatArray) -> FloatArray:
