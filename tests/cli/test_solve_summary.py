@@ -114,3 +114,16 @@ def test_repeated_info_lines_are_shown_once_and_warnings_always() -> None:
     assert lines.count("alignment: roll/pitch from log attitude (1-sigma 1.00 deg)") == 1
     assert lines.count("alignment: roll/pitch from log attitude (1-sigma 1.02 deg)") == 1
     assert lines.count("noise scale: gyro at the bound x50") == 3
+
+
+def test_solve_says_when_the_noise_estimation_did_not_settle(tmp_path: Path, shared_data: Path) -> None:
+    """The ArduCopter log: its 25 Hz IMU samples push the accelerometer and gyro factors to the
+    bound over the six solves, the last of them still moving; the noise line says so."""
+    log = shared_data / "uob_mav_log_data_science" / "2023-07-06_10-12-18.bin"
+    rig = Path(__file__).parents[2] / "examples" / "rigs" / "ardupilot_cubeorange.yaml"
+    r = CliRunner().invoke(
+        cli, ["-q", "solve", str(log), "--rig", str(rig), "--method", "batch", "-o", str(tmp_path / "t.csv")]
+    )
+    assert r.exit_code == 0, r.output
+    line = next(x for x in r.output.splitlines() if x.startswith("  noise scale"))
+    assert re.search(r"\(\d+ solves; not settled: a factor still moved at the last solve\)$", line), line

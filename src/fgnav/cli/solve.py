@@ -200,9 +200,11 @@ def solve(
     ns = sol.trajectory.meta.get("noise_scale")
     if ns:
         n_it = sol.diagnostics.get("noise_scale_iterations")
-        unsettled = "; not settled: a factor still moved at the last solve"
-        unsettled = unsettled if sol.diagnostics.get("noise_scale_converged") is False else ""
-        runs = f" ({n_it} solve{'' if n_it == 1 else 's'}{unsettled})" if isinstance(n_it, int) and n_it > 0 else ""
+        runs = ""
+        if isinstance(n_it, int) and n_it > 0:
+            settled = sol.diagnostics.get("noise_scale_converged") is not False
+            runs = f" ({n_it} solve{'' if n_it == 1 else 's'}"
+            runs += ")" if settled else "; not settled: a factor still moved at the last solve)"
         click.echo(f"  noise scale (sigma multipliers from the data): {ns}{runs}")
     for r in sol.diagnostics.get("time_offsets", []):
         if r["applied"]:

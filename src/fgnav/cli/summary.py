@@ -53,6 +53,11 @@ def fmt_value(v: Any) -> str:
     return str(v)
 
 
+def _count(d: Mapping[str, Any], key: str) -> int:
+    """A count of the diagnostics (0 when absent or None)."""
+    return int(d.get(key) or 0)
+
+
 def _plural(n: int, word: str) -> str:
     return f"{n} {word}" if n == 1 else f"{n} {word}s"
 
@@ -63,11 +68,11 @@ def _second_stage(d: Mapping[str, Any]) -> str:
         ("gnss_downweighted", "GNSS position epoch"),
         ("gnss_vel_downweighted", "GNSS velocity epoch"),
     ):
-        n = int(d.get(key, 0) or 0)
+        n = _count(d, key)
         if n:
             parts.append(f"{_plural(n, what)} down-weighted")
     for key, what in (("range_removed", "station range"), ("angle_removed", "station angle pair")):
-        n = int(d.get(key, 0) or 0)
+        n = _count(d, key)
         if n:
             parts.append(f"{_plural(n, what)} removed")
     return "second stage: " + ", ".join(parts) if parts else ""
@@ -75,7 +80,7 @@ def _second_stage(d: Mapping[str, Any]) -> str:
 
 def _graph_line(name: str, d: Mapping[str, Any]) -> str:
     """A batch graph or one sliding-window pass."""
-    nodes = int(d.get("nodes", 0) or 0)
+    nodes = _count(d, "nodes")
     head = [_plural(nodes, "keyframe")]
     if "steps" in d:
         head.append(_plural(int(d["steps"]), "window"))
@@ -87,7 +92,7 @@ def _graph_line(name: str, d: Mapping[str, Any]) -> str:
         head.append(f"{its} LM iterations ({status})")
     parts = [", ".join(head)]
     for key, what in (("zupt_nodes", "zero-velocity updates at"), ("nonholonomic_nodes", "non-holonomic rows at")):
-        n = int(d.get(key, 0) or 0)
+        n = _count(d, key)
         if n:
             parts.append(f"{what} {_plural(n, 'keyframe')}")
     stage = _second_stage(d)
@@ -98,26 +103,26 @@ def _graph_line(name: str, d: Mapping[str, Any]) -> str:
         parts.append("windows not converged: " + ", ".join(f"{n} {k.replace('_', ' ')}" for k, n in nc.items()))
     for msg in d.get("reinitialized") or ():
         parts.append(f"re-initialized at {msg}")
-    n_bad = int(d.get("inconsistent_nodes", 0) or 0)
+    n_bad = _count(d, "inconsistent_nodes")
     if n_bad:
         parts.append(f"{_plural(n_bad, 'keyframe')} from windows inconsistent with the data")
-    n_fb = int(d.get("covariance_fallbacks", 0) or 0)
+    n_fb = _count(d, "covariance_fallbacks")
     if n_fb:
         parts.append(f"dense covariance fallback in {_plural(n_fb, 'window')}")
     return f"{name}: " + "; ".join(parts)
 
 
 def _ekf_line(d: Mapping[str, Any]) -> list[str]:
-    head = f"ekf: {_plural(int(d.get('epochs', 0) or 0), 'epoch')}"
-    z = int(d.get("zupt_epochs", 0) or 0)
+    head = f"ekf: {_plural(_count(d, 'epochs'), 'epoch')}"
+    z = _count(d, "zupt_epochs")
     if z:
         head += f", zero-velocity updates at {_plural(z, 'epoch')}"
     streams = []
     for k, v in d.items():
         if k.endswith("_used") and isinstance(v, int):
             name = k[: -len("_used")]
-            rej = int(d.get(f"{name}_rejected", 0) or 0)
-            forced = int(d.get(f"{name}_forced", 0) or 0)
+            rej = _count(d, f"{name}_rejected")
+            forced = _count(d, f"{name}_forced")
             notes = [f"{rej} rejected"] * bool(rej) + [f"forced back in {_plural(forced, 'time')}"] * bool(forced)
             if v or rej:
                 streams.append(f"{name} {v}" + (f" ({', '.join(notes)})" if notes else ""))
@@ -174,7 +179,7 @@ def diagnostic_lines(diag: Mapping[str, Any], meta: Mapping[str, Any] | None = N
             else "separation check: the passes agree within their sigmas"
         )
         done.add("separation_flagged")
-    n_g = int(diag.get("gnss_error_flagged", 0) or 0)
+    n_g = _count(diag, "gnss_error_flagged")
     if n_g:
         lines.append(f"GNSS error states beyond their prior at {_plural(n_g, 'epoch')} (gnss_err_flag column)")
     done.add("gnss_error_flagged")
