@@ -30,6 +30,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
+from fgnav.ppk.evaluate import consistency_verdict, effective_sample_size, share_interval  # noqa: E402
 from fgnav.sim.faults import SensorFaults  # noqa: E402
 from fgnav.testing import campaign  # noqa: E402
 
@@ -130,18 +131,43 @@ class FaultRow:
     warnings: int = 0
     z_rms_window: tuple[float, float, float] = (float("nan"),) * 3
     z_att_window: tuple[float, float, float] = (float("nan"),) * 3
+    n_eff_window: tuple[float, float, float] = (float("nan"),) * 3
+    n_eff_flight: tuple[float, float, float] = (float("nan"),) * 3
+
+    @property
+    def basis(self) -> tuple[str, tuple[float, float, float], tuple[float, float, float]]:
+        """``(where, shares, independent samples)`` the verdict is judged on: the window, or the
+        whole flight when the window holds fewer than 20 epochs."""
+        if self.epochs >= 20:
+            return "window", self.inside_window, self.n_eff_window
+        return "flight", self.inside_flight, self.n_eff_flight
 
     @property
     def verdict(self) -> str:
+        """The shares inside 2 sigma against 90-99 %, with the sampling they carry.
+
+        A share outside the band is a miss only when its 95 % interval (Clopper-Pearson on the
+        effective number of independent samples, ``fgnav.ppk.evaluate.consistency_verdict``)
+        lies wholly outside it; otherwise the row is "undecided" (not counted as meeting).
+        """
         if self.completed != "yes":
             return "FAILS: " + self.completed
-        basis = self.inside_window if self.epochs >= 20 else self.inside_flight
-        lo, hi = round(100 * min(basis)), round(100 * max(basis))
-        where = "window" if self.epochs >= 20 else "flight"
-        if lo < 90:
+        where, shares, n_eff = self.basis
+        # the band is judged on whole percents, as the table prints them (99.4 % meets)
+        shares = tuple(round(100 * x) / 100 for x in shares)  # type: ignore[assignment]
+        v = consistency_verdict(list(shares), list(n_eff))
+        lo, hi = round(100 * min(shares)), round(100 * max(shares))
+        if v == "sigma too small":
             return f"sigma too small ({where} min {lo} %)"
-        if hi > 99:
+        if v == "sigma too large":
             return f"sigma too large ({where} max {hi} %)"
+        if v == "undecided":
+            k = int(np.argmin(shares)) if min(shares) < 0.9 else int(np.argmax(shares))
+            share_lo, share_hi = share_interval(shares[k], n_eff[k])
+            return (
+                f"undecided ({where} {round(100 * shares[k])} % on {'ENU'[k]}, about {round(n_eff[k])} "
+                f"independent samples: 95 % interval {round(100 * share_lo)}-{round(100 * share_hi)} %)"
+            )
         return "meets 90-99 %"
 
 
@@ -242,6 +268,8 @@ def pooled(rows: list[FaultRow], n_seeds: int) -> FaultRow:
                 np.average(np.array([r.z_att_window for r in ok]) ** 2, axis=0, weights=[r.epochs for r in ok])
             )
         ),
+        tuple(float(v) for v in np.sum([r.n_eff_window for r in ok], axis=0)),  # type: ignore[arg-type]
+        tuple(float(v) for v in np.sum([r.n_eff_flight for r in ok], axis=0)),  # type: ignore[arg-type]
     )
 
 
@@ -326,6 +354,8 @@ def run_scenario(
                 len(sim.flight.meta.get("warnings", [])),
                 tuple(np.sqrt(np.mean((err[w] / tr.sigma_p[w]) ** 2, axis=0))) if w.any() else (float("nan"),) * 3,
                 _attitude_z(truth, tr, w),
+                tuple(effective_sample_size(err[w, i] / tr.sigma_p[w, i]) for i in range(3)),  # type: ignore[arg-type]
+                tuple(effective_sample_size(err[:, i] / tr.sigma_p[:, i]) for i in range(3)),  # type: ignore[arg-type]
             )
         )
     return rows
@@ -340,10 +370,10 @@ def report_faults(rows: list[FaultRow]) -> str:
         "| scenario | method | completes | window epochs | QC-flagged % | inside 2σ E/N/U % (window) | "
         "inside 2σ E/N/U % (flight) | error/σ RMS E/N/U (window) | attitude error/σ RMS x/y/z (window) | "
         "max horiz. error (window) m | true rej. % | "
-        "false rej. % | verdict |"
+        "false rej. % | independent samples E/N/U (verdict basis) | verdict |"
     )
     out = ["### Fault scenarios (paper flight, seed as given; with --seeds, the windows of N seeds pooled)", "", head]
-    out.append("|" + "---|" * 13)
+    out.append("|" + "---|" * 14)
     for r in rows:
         out.append(
             f"| {r.scenario} | {r.method} | {r.completed} | {r.epochs} | {_pct(r.flagged)} | "
@@ -352,10 +382,16 @@ def report_faults(rows: list[FaultRow]) -> str:
             f"{'/'.join('-' if x != x else f'{x:.2f}' for x in r.z_att_window)} | "
             f"{'-' if r.max_err_h != r.max_err_h else f'{r.max_err_h:.2f}'} | "
             f"{_pct(r.true_rej)} | {_pct(r.false_rej)} | "
+            f"{'/'.join('-' if x != x else f'{x:.0f}' for x in r.basis[2])} | "
             f"{r.verdict} |"
         )
-    miss = [r for r in rows if not r.verdict.startswith("meets")]
-    out += ["", f"{len(rows) - len(miss)} of {len(rows)} runs meet the 90-99 % target."]
+    meets = sum(r.verdict.startswith("meets") for r in rows)
+    undecided = sum(r.verdict.startswith("undecided") for r in rows)
+    out += [
+        "",
+        f"{meets} of {len(rows)} runs meet the 90-99 % target, {len(rows) - meets - undecided} miss it, "
+        f"{undecided} are undecided (a share outside the band whose 95 % interval reaches it: more seeds decide).",
+    ]
     return "\n".join(out) + "\n"
 
 
@@ -397,15 +433,27 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(parts[-1], flush=True)
     if "faults" not in args.skip:
         rows: list[FaultRow] = []
-        for sc in SCENARIOS:
-            if args.scenarios and not any(sc.name.startswith(p) for p in args.scenarios):
-                continue
-            runs = [run_scenario(sc, args.seed + k, args.methods, args.bias_walk) for k in range(args.seeds)]
-            new = [
-                pooled([r[i] for r in runs], args.seeds) if args.seeds > 1 else runs[0][i] for i in range(len(runs[0]))
-            ]
-            rows += new
-            print(f"  {sc.name}: " + "; ".join(f"{r.method} {r.verdict} ({r.seconds:.1f} s)" for r in new), flush=True)
+        chosen = [sc for sc in SCENARIOS if not args.scenarios or any(sc.name.startswith(p) for p in args.scenarios)]
+        # every (scenario, seed) is one independent job: spread over --workers processes, results
+        # collected in order (the same numbers whatever the worker count)
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(max_workers=max(1, args.workers)) as ex:
+            jobs = {
+                (i, k): ex.submit(run_scenario, sc, args.seed + k, args.methods, args.bias_walk)
+                for i, sc in enumerate(chosen)
+                for k in range(args.seeds)
+            }
+            for i, sc in enumerate(chosen):
+                runs = [jobs[(i, k)].result() for k in range(args.seeds)]
+                new = [
+                    pooled([r[j] for r in runs], args.seeds) if args.seeds > 1 else runs[0][j]
+                    for j in range(len(runs[0]))
+                ]
+                rows += new
+                print(
+                    f"  {sc.name}: " + "; ".join(f"{r.method} {r.verdict} ({r.seconds:.1f} s)" for r in new), flush=True
+                )
         parts.append(report_faults(rows))
         print(parts[-1], flush=True)
     print(f"total {time.perf_counter() - t_all:.0f} s")

@@ -41,7 +41,7 @@ def stats(
     check_outputs([(markdown, "--markdown"), (csv_path, "--csv")], overwrite=overwrite, inputs=[*trajectories, truth])
     from fgnav.errors import FgnavError
     from fgnav.io.trajectory import read_trajectory
-    from fgnav.ppk.evaluate import format_table, sigma_consistency, table4
+    from fgnav.ppk.evaluate import consistency_detail, consistency_verdict, format_table, sigma_consistency, table4
     from fgnav.ppk.fusion import SEPARATION_GROUPS, outage_comparison, separation_statistics
     from fgnav.report.build import jsonable
 
@@ -78,6 +78,20 @@ def stats(
         doc["inside_2sigma"][name] = c
         if all(v == v for v in c.values()) and not as_json:
             click.echo(f"inside 2 sigma, {name}: " + ", ".join(f"{k} {100 * v:.1f} %" for k, v in c.items()))
+        if tr.sigma_p is None:
+            continue
+        det = consistency_detail(tr, ref)
+        verdict = consistency_verdict([a.share for a in det.values()], [a.n_eff for a in det.values()])
+        doc.setdefault("inside_2sigma_samples", {})[name] = {
+            "axes": {k: vars(a) for k, a in det.items()},
+            "verdict": verdict,
+        }
+        if not as_json:
+            click.echo(
+                "  position, independent samples and 95 % interval of the share: "
+                + ", ".join(f"{k} {a.n_eff:.0f} ({100 * a.low:.0f}-{100 * a.high:.0f} %)" for k, a in det.items())
+                + f"; error/sigma RMS {'/'.join(f'{a.z_rms:.2f}' for a in det.values())}: {_verdict_text(verdict)}"
+            )
     others = {n: t for n, t in trajs.items() if n not in with_sep}
     doc["per_outage"] = {}
     for name, tr in with_sep.items():
@@ -92,3 +106,13 @@ def stats(
         atomic_write_text(markdown, format_table(table, fmt="markdown"))
     if csv_path:
         atomic_write_text(csv_path, format_table(table, fmt="csv"))
+
+
+def _verdict_text(verdict: str) -> str:
+    """The :func:`fgnav.ppk.evaluate.consistency_verdict` in a sentence."""
+    return {
+        "meets": "the sigmas are honest (90-99 % inside 2 sigma)",
+        "sigma too small": "the sigmas are too small (the share lies below 90 % beyond doubt)",
+        "sigma too large": "the sigmas are too large (the share lies above 99 % beyond doubt)",
+        "undecided": "too few independent samples to tell whether the sigmas are honest",
+    }[verdict]

@@ -136,6 +136,145 @@ def sigma_consistency(traj: Trajectory, truth: Trajectory, k: float = 2.0) -> di
     return out
 
 
+CONSISTENCY_BAND = (0.90, 0.99)
+"""The share of errors inside 2 sigma that an honest sigma gives (95 % for Gaussian errors)."""
+
+
+def effective_sample_size(z: FloatArray) -> float:
+    """How many independent samples a sequence of normalized errors ``error / sigma`` is worth.
+
+    An estimator's errors are correlated in time (an outage's drift is one error seen at every
+    epoch), so the share of ``n`` epochs inside 2 sigma carries the information of far fewer than
+    ``n`` draws. The integrated autocorrelation time ``tau = 1 + 2 sum_k rho_k`` is estimated by
+    Geyer's initial monotone sequence (the sums of adjacent lag pairs, kept while positive and
+    non-increasing) and ``n / tau`` returned, within ``[1, n]``.
+
+    The autocorrelation is taken about zero, the mean the errors have if the sigmas are honest, not
+    about the sample mean: a window whose error sits at 1.5 sigma throughout is one sample, while
+    its scatter about its own mean would look white.
+
+    Args:
+        z: (n,) normalized errors in time order (non-finite values are dropped).
+
+    Returns:
+        The effective number of independent samples (0 for an empty sequence).
+    """
+    x = np.asarray(z, float)
+    x = x[np.isfinite(x)]
+    n = len(x)
+    if n < 3:
+        return float(n)
+    c0 = float(x @ x) / n
+    if c0 <= 0.0:
+        return float(n)
+    m = 1 << int(np.ceil(np.log2(2 * n)))
+    f = np.fft.rfft(x, m)
+    acov = np.fft.irfft(f * np.conj(f), m)[:n] / n
+    rho = acov / c0
+    tau = -1.0
+    prev = math.inf
+    for k in range(0, n - 1, 2):
+        pair = float(rho[k] + rho[k + 1])
+        if pair <= 0.0:
+            break
+        pair = min(pair, prev)
+        tau += 2.0 * pair
+        prev = pair
+    return float(min(max(n / max(tau, 1e-12), 1.0), n))
+
+
+def share_interval(share: float, n_eff: float, level: float = 0.95) -> tuple[float, float]:
+    """Clopper-Pearson interval of a share observed on ``n_eff`` independent samples.
+
+    ``n_eff`` need not be an integer (the effective sample size of correlated epochs); the beta
+    quantiles of the exact binomial interval are evaluated at ``share * n_eff`` successes.
+
+    Returns:
+        ``(low, high)`` bounds of the true share at the given confidence ``level``; ``(0, 1)``
+        without samples.
+    """
+    from scipy.stats import beta
+
+    if not n_eff > 0 or not math.isfinite(share):
+        return 0.0, 1.0
+    a = 1.0 - level
+    x = min(max(share, 0.0), 1.0) * n_eff
+    lo = 0.0 if x <= 0.0 else float(beta.ppf(a / 2, x, n_eff - x + 1))
+    hi = 1.0 if x >= n_eff else float(beta.ppf(1 - a / 2, x + 1, n_eff - x))
+    return lo, hi
+
+
+def consistency_verdict(
+    shares: tuple[float, ...] | list[float],
+    n_eff: tuple[float, ...] | list[float],
+    band: tuple[float, float] = CONSISTENCY_BAND,
+    level: float = 0.95,
+) -> str:
+    """Whether per-axis shares inside 2 sigma show honest sigmas, given how many samples they hold.
+
+    Returns:
+        ``"meets"`` (every share inside ``band``), ``"sigma too small"`` / ``"sigma too large"``
+        (some axis' :func:`share_interval` lies wholly below / above the band; too small wins),
+        or ``"undecided"`` (a share outside the band, but its interval reaches the band: the
+        sample cannot tell; more seeds or a longer record can).
+    """
+    lo_b, hi_b = band
+    small = large = undecided = False
+    for s, n in zip(shares, n_eff, strict=True):
+        if lo_b <= s <= hi_b:
+            continue
+        lo, hi = share_interval(s, n, level)
+        if hi < lo_b:
+            small = True
+        elif lo > hi_b:
+            large = True
+        else:
+            undecided = True
+    if small:
+        return "sigma too small"
+    if large:
+        return "sigma too large"
+    return "undecided" if undecided else "meets"
+
+
+@dataclass(frozen=True)
+class AxisConsistency:
+    """The share of one axis' errors inside ``k`` sigma and what it can show.
+
+    Attributes:
+        share: fraction of epochs with ``|error| < k sigma``.
+        n_eff: independent samples the epochs are worth (:func:`effective_sample_size`).
+        low, high: 95 % interval of the share (:func:`share_interval`).
+        z_rms: RMS of ``error / sigma`` (1 for honest Gaussian sigmas).
+    """
+
+    share: float
+    n_eff: float
+    low: float
+    high: float
+    z_rms: float
+
+
+def consistency_detail(traj: Trajectory, truth: Trajectory, k: float = 2.0) -> dict[str, AxisConsistency]:
+    """Per position axis E, N, U: the share inside ``k`` sigma with its effective sample size.
+
+    Raises:
+        FgnavError: if the trajectory has no position sigma, or does not overlap the truth.
+    """
+    e = compute_errors(traj, truth)
+    if e.sigma_p is None:
+        raise FgnavError("the trajectory has no position sigma (sigma_e, sigma_n, sigma_u columns)")
+    out = {}
+    for i, name in enumerate(("E", "N", "U")):
+        z = e.pos[:, i] / e.sigma_p[:, i]
+        z = z[np.isfinite(z)]
+        share = float(np.mean(np.abs(z) < k)) if len(z) else math.nan
+        n = effective_sample_size(z)
+        lo, hi = share_interval(share, n)
+        out[name] = AxisConsistency(share, n, lo, hi, float(np.sqrt(np.mean(z * z))) if len(z) else math.nan)
+    return out
+
+
 def table4(results: dict[str, Trajectory], truth: Trajectory, *, with_paper: bool = True) -> pd.DataFrame:
     """Table 4 layout: for each algorithm the MAX and MEAN rows; the paper's rows appended."""
     parts = []
