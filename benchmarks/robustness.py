@@ -133,6 +133,7 @@ class FaultRow:
     z_att_window: tuple[float, float, float] = (float("nan"),) * 3
     n_eff_window: tuple[float, float, float] = (float("nan"),) * 3
     n_eff_flight: tuple[float, float, float] = (float("nan"),) * 3
+    inside_clean: tuple[float, float, float] = (float("nan"),) * 3
 
     @property
     def basis(self) -> tuple[str, tuple[float, float, float], tuple[float, float, float]]:
@@ -270,6 +271,7 @@ def pooled(rows: list[FaultRow], n_seeds: int) -> FaultRow:
         ),
         tuple(float(v) for v in np.sum([r.n_eff_window for r in ok], axis=0)),  # type: ignore[arg-type]
         tuple(float(v) for v in np.sum([r.n_eff_flight for r in ok], axis=0)),  # type: ignore[arg-type]
+        mean("inside_clean", True),
     )
 
 
@@ -287,11 +289,34 @@ def _attitude_z(truth: object, tr: object, w: np.ndarray) -> tuple[float, float,
     return tuple(float(v) for v in np.sqrt(np.mean((e / sig[w]) ** 2, axis=0)))  # type: ignore[return-value]
 
 
+def _clean_share(sc: Scenario, seed: int, bias_walk: bool) -> tuple[float, float, float]:
+    """Share inside 2 sigma per axis in the scenario's window of the same flight without its faults (batch)."""
+    from fgnav import ppk
+    from fgnav.sim.paper import PaperScenario, simulate_paper_flight
+
+    sim = simulate_paper_flight(
+        PaperScenario(seed=seed, duration_s=sc.duration_s, laser=sc.stations, radar=sc.stations, bias_walk=bias_walk)
+    )
+    tr = ppk.solve(sim.flight, sim.rig, method="batch").trajectory
+    truth = sim.truth
+    p = np.column_stack([np.interp(tr.t_s, truth.t_s, truth.enu_p[:, i]) for i in range(3)])
+    a, b = sc.window if sc.window is not None else (60.0, sc.duration_s)
+    w = (tr.t_s >= a) & (tr.t_s <= a + b)
+    inside = np.abs(tr.enu_p - p) <= 2 * tr.sigma_p
+    return tuple(float(v) for v in inside[w].mean(axis=0))  # type: ignore[return-value]
+
+
 def run_scenario(
-    sc: Scenario, seed: int, methods: Sequence[str] = ("combined", "batch"), bias_walk: bool = False
+    sc: Scenario,
+    seed: int,
+    methods: Sequence[str] = ("combined", "batch"),
+    bias_walk: bool = False,
+    control: bool = False,
 ) -> list[FaultRow]:
     from fgnav import ppk
     from fgnav.sim.paper import PaperScenario, simulate_paper_flight
+
+    clean = _clean_share(sc, seed, bias_walk) if control else (float("nan"),) * 3
 
     sim = simulate_paper_flight(
         PaperScenario(
@@ -356,6 +381,7 @@ def run_scenario(
                 _attitude_z(truth, tr, w),
                 tuple(effective_sample_size(err[w, i] / tr.sigma_p[w, i]) for i in range(3)),  # type: ignore[arg-type]
                 tuple(effective_sample_size(err[:, i] / tr.sigma_p[:, i]) for i in range(3)),  # type: ignore[arg-type]
+                clean,
             )
         )
     return rows
@@ -368,16 +394,18 @@ def _pct(x: float) -> str:
 def report_faults(rows: list[FaultRow]) -> str:
     head = (
         "| scenario | method | completes | window epochs | QC-flagged % | inside 2σ E/N/U % (window) | "
-        "inside 2σ E/N/U % (flight) | error/σ RMS E/N/U (window) | attitude error/σ RMS x/y/z (window) | "
+        "inside 2σ E/N/U % (flight) | inside 2σ E/N/U % (same window, no fault; batch) | "
+        "error/σ RMS E/N/U (window) | attitude error/σ RMS x/y/z (window) | "
         "max horiz. error (window) m | true rej. % | "
         "false rej. % | independent samples E/N/U (verdict basis) | verdict |"
     )
     out = ["### Fault scenarios (paper flight, seed as given; with --seeds, the windows of N seeds pooled)", "", head]
-    out.append("|" + "---|" * 14)
+    out.append("|" + "---|" * 15)
     for r in rows:
         out.append(
             f"| {r.scenario} | {r.method} | {r.completed} | {r.epochs} | {_pct(r.flagged)} | "
             f"{'/'.join(_pct(x) for x in r.inside_window)} | {'/'.join(_pct(x) for x in r.inside_flight)} | "
+            f"{'/'.join(_pct(x) for x in r.inside_clean)} | "
             f"{'/'.join('-' if x != x else f'{x:.2f}' for x in r.z_rms_window)} | "
             f"{'/'.join('-' if x != x else f'{x:.2f}' for x in r.z_att_window)} | "
             f"{'-' if r.max_err_h != r.max_err_h else f'{r.max_err_h:.2f}'} | "
@@ -414,6 +442,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         action="store_true",
         help="fault scenarios: the simulated IMU biases walk as the rig declares (PaperScenario.bias_walk)",
     )
+    ap.add_argument(
+        "--control",
+        action="store_true",
+        help="fault scenarios: also solve each seed's flight without its faults (batch) and report its share "
+        "inside 2 sigma in the same window (what the fault changed, against what that window shows anyway)",
+    )
     ap.add_argument("--details", action="store_true", help="list every failing case")
     ap.add_argument("--markdown", type=Path, default=None, help="also write the report here")
     args = ap.parse_args(argv)
@@ -440,7 +474,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         with ProcessPoolExecutor(max_workers=max(1, args.workers)) as ex:
             jobs = {
-                (i, k): ex.submit(run_scenario, sc, args.seed + k, args.methods, args.bias_walk)
+                (i, k): ex.submit(run_scenario, sc, args.seed + k, args.methods, args.bias_walk, args.control)
                 for i, sc in enumerate(chosen)
                 for k in range(args.seeds)
             }
