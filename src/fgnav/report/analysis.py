@@ -374,7 +374,13 @@ def analyze(
     Raises:
         FgnavError: if the flight cannot be read with the rig, or the truth does not overlap.
     """
-    from fgnav.ppk.evaluate import compute_errors, error_statistics, sigma_consistency
+    from fgnav.ppk.evaluate import (
+        compute_errors,
+        consistency_detail,
+        consistency_verdict,
+        error_statistics,
+        sigma_consistency,
+    )
 
     o = options or QcOptions()
     t = np.asarray(traj.t_s, float)
@@ -484,6 +490,14 @@ def analyze(
             "statistics": {row: {c: float(v) for c, v in st.loc[row].items()} for row in st.index},
             "inside_2sigma": {k: (None if v != v else float(v)) for k, v in cons.items()},
         }
+        if traj.sigma_p is not None:
+            det = consistency_detail(traj, truth)
+            truth_summary["inside_2sigma_samples"] = {
+                k: {"n_eff": a.n_eff, "low": a.low, "high": a.high, "error_sigma_rms": a.z_rms} for k, a in det.items()
+            }
+            truth_summary["inside_2sigma_verdict"] = consistency_verdict(
+                [a.share for a in det.values()], [a.n_eff for a in det.values()]
+            )
     notes = [n.strip() for n in str(traj.meta.get("notes", "")).split(";") if n.strip()]
     timings = getattr(solution, "timings_s", None) or None
     if timings is None and traj.meta.get("timings_s"):

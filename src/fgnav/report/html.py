@@ -238,6 +238,16 @@ def render_html(
             + ", ".join(f"{_e(k)} {_num(None if x is None else 100 * x, '{:.1f}')} %" for k, x in ins.items())
             + "</p>"
         )
+        samples = truth.get("inside_2sigma_samples")
+        if samples:
+            parts.append(
+                "<p id='consistency-samples'>position, independent samples (95 % interval of the share): "
+                + ", ".join(
+                    f"{_e(k)} {a['n_eff']:.0f} ({100 * a['low']:.0f}-{100 * a['high']:.0f} %)"
+                    for k, a in samples.items()
+                )
+                + f"; verdict: {_e(truth.get('inside_2sigma_verdict', ''))}</p>"
+            )
     else:
         parts.append('<p class="na">no truth given</p>')
     notes = summary.get("notes") or []
