@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import re
 import shutil
 from pathlib import Path
 
@@ -84,7 +85,9 @@ def test_local_cluster_run_isolates_the_failing_flight(flights: Path, tmp_path: 
             qc["verdict"] == r["verdict"] and abs(float(r["max_sigma_h_m"]) - qc["sigma"]["horizontal_m"]["max"]) < 1e-4
         )
         assert Path(r["report"]).name == "index.html" and (Path(r["report"]).parent / "map.png").stat().st_size > 0
-        assert "forward pass: done" in Path(r["log"]).read_text(encoding="utf-8")
+        # the passes' own log lines reach the flight's log (the window's summary line, INFO whatever
+        # the pass's duration; its progress "done" line is DEBUG for steps under 1 s)
+        assert re.search(r"forward pass: \d+ keyframes, \d+ steps", Path(r["log"]).read_text(encoding="utf-8"))
     doc = json.loads(res.summary_json.read_text(encoding="utf-8"))
     assert doc["flights"] == 3 and doc["failed"] == 1 and len(doc["results"]) == 3
     # outputs exist now: a second run refuses to start
