@@ -40,7 +40,8 @@ def test_report_command_json_and_files(solved: Path, tmp_path: Path) -> None:
     assert json.loads((out / "qc.json").read_text(encoding="utf-8")) == doc
     assert (out / "index.html").stat().st_size > 100_000 and (out / "residuals.png").stat().st_size > 10_000
     # the share inside 2 sigma with its sample size, in the JSON and on the page
-    assert doc["truth"]["inside_2sigma_verdict"] in ("meets", "sigma too small", "sigma too large", "undecided")
+    verdicts = ("meets", "sigma too small", "sigma too large", "undecided")
+    assert doc["truth"]["inside_2sigma_samples"]["verdict"] in verdicts
     assert "id='consistency-samples'" in (out / "index.html").read_text(encoding="utf-8")
     # again without --overwrite: one line, exit 2, report untouched
     before = (out / "qc.json").read_bytes()

@@ -18,7 +18,13 @@ from scipy.stats import binomtest
 
 from fgnav.cli.main import cli
 from fgnav.io.trajectory import Trajectory, write_trajectory
-from fgnav.ppk.evaluate import consistency_detail, consistency_verdict, effective_sample_size, share_interval
+from fgnav.ppk.evaluate import (
+    compute_errors,
+    consistency_detail,
+    consistency_verdict,
+    effective_sample_size,
+    share_interval,
+)
 
 
 @pytest.mark.parametrize("phi", [0.0, 0.5, 0.9])
@@ -75,12 +81,12 @@ def test_detail_of_honest_sigmas_with_correlated_errors(tmp_path: Path) -> None:
     truth, est = _pair(tmp_path, 1.0, 0.95)
     from fgnav.io.trajectory import read_trajectory
 
-    det = consistency_detail(read_trajectory(est), read_trajectory(truth))
+    det = consistency_detail(compute_errors(read_trajectory(est), read_trajectory(truth)))
     for a in det.values():
         # 6000 epochs correlated over tau = 39: about 150 independent samples
         assert 80 < a.n_eff < 300
         assert a.low < 0.954 < a.high
-        assert a.z_rms == pytest.approx(1.0, abs=0.2)
+        assert a.error_sigma_rms == pytest.approx(1.0, abs=0.2)
 
 
 def test_stats_cli_reports_samples_and_verdict(tmp_path: Path) -> None:

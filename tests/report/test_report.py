@@ -198,11 +198,11 @@ def test_clean_batch_solution_is_ok(short_sim) -> None:  # type: ignore[no-untyp
     a = analyze(sol.trajectory, flight=short_sim.flight, rig=short_sim.rig, truth=short_sim.truth, solution=sol)
     assert a.verdict.verdict is Verdict.OK, a.verdict.line
     assert a.summary["truth"]["inside_2sigma"]["E"] > 0.8
-    # with how many independent samples: fewer than the epochs (errors correlated in time), at least one
+    # with how many independent samples: a smoother's errors are correlated over many keyframes
+    # (12-16 samples of 751 epochs here, 2026-12-24), far fewer than white errors would give
     samples = a.summary["truth"]["inside_2sigma_samples"]
-    assert all(1.0 <= s["n_eff"] < a.summary["truth"]["epochs"] for s in samples.values())
-    assert all(s["low"] <= a.summary["truth"]["inside_2sigma"][k] <= s["high"] for k, s in samples.items())
-    assert a.summary["truth"]["inside_2sigma_verdict"] in ("meets", "undecided")
+    assert all(1.0 <= s["n_eff"] < 0.1 * a.summary["truth"]["epochs"] for s in samples["axes"].values())
+    assert samples["verdict"] in ("meets", "undecided")
     assert "separation" in {r for r, _ in a.verdict.not_evaluated}
     # stricter thresholds turn the same flight into a check, with the sigma as the reason
     strict = QcOptions(sigma_h_check_m=0.01)

@@ -41,7 +41,14 @@ def stats(
     check_outputs([(markdown, "--markdown"), (csv_path, "--csv")], overwrite=overwrite, inputs=[*trajectories, truth])
     from fgnav.errors import FgnavError
     from fgnav.io.trajectory import read_trajectory
-    from fgnav.ppk.evaluate import consistency_detail, consistency_verdict, format_table, sigma_consistency, table4
+    from fgnav.ppk.evaluate import (
+        compute_errors,
+        consistency_detail,
+        consistency_summary,
+        format_table,
+        shares_inside,
+        table4,
+    )
     from fgnav.ppk.fusion import SEPARATION_GROUPS, outage_comparison, separation_statistics
     from fgnav.report.build import jsonable
 
@@ -74,23 +81,22 @@ def stats(
     if not as_json:
         click.echo(format_table(table), nl=False)
     for name, tr in trajs.items():
-        c = sigma_consistency(tr, ref)
+        err = compute_errors(tr, ref)
+        c = shares_inside(err)
         doc["inside_2sigma"][name] = c
         if all(v == v for v in c.values()) and not as_json:
             click.echo(f"inside 2 sigma, {name}: " + ", ".join(f"{k} {100 * v:.1f} %" for k, v in c.items()))
         if tr.sigma_p is None:
             continue
-        det = consistency_detail(tr, ref)
-        verdict = consistency_verdict([a.share for a in det.values()], [a.n_eff for a in det.values()])
-        doc.setdefault("inside_2sigma_samples", {})[name] = {
-            "axes": {k: vars(a) for k, a in det.items()},
-            "verdict": verdict,
-        }
+        det = consistency_detail(err)
+        summ = consistency_summary(det)
+        doc.setdefault("inside_2sigma_samples", {})[name] = summ
         if not as_json:
             click.echo(
                 "  position, independent samples and 95 % interval of the share: "
                 + ", ".join(f"{k} {a.n_eff:.0f} ({100 * a.low:.0f}-{100 * a.high:.0f} %)" for k, a in det.items())
-                + f"; error/sigma RMS {'/'.join(f'{a.z_rms:.2f}' for a in det.values())}: {_verdict_text(verdict)}"
+                + f"; error/sigma RMS {'/'.join(f'{a.error_sigma_rms:.2f}' for a in det.values())}: "
+                + _verdict_text(summ["verdict"])
             )
     others = {n: t for n, t in trajs.items() if n not in with_sep}
     doc["per_outage"] = {}

@@ -10,8 +10,11 @@ min``) of the absolute error per axis. Epochs outside the reference's time span 
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -122,7 +125,11 @@ def error_statistics(traj: Trajectory, truth: Trajectory, *, mask: np.ndarray | 
 
 def sigma_consistency(traj: Trajectory, truth: Trajectory, k: float = 2.0) -> dict[str, float]:
     """Fraction of epochs with ``|error| < k sigma`` per position and velocity axis (NaN: no sigma)."""
-    e = compute_errors(traj, truth)
+    return shares_inside(compute_errors(traj, truth), k)
+
+
+def shares_inside(e: Errors, k: float = 2.0) -> dict[str, float]:
+    """:func:`sigma_consistency` of errors already computed (:func:`compute_errors`)."""
     out = {}
     for name, err, sig in (
         ("E", e.pos[:, 0], None if e.sigma_p is None else e.sigma_p[:, 0]),
@@ -171,15 +178,10 @@ def effective_sample_size(z: FloatArray) -> float:
     f = np.fft.rfft(x, m)
     acov = np.fft.irfft(f * np.conj(f), m)[:n] / n
     rho = acov / c0
-    tau = -1.0
-    prev = math.inf
-    for k in range(0, n - 1, 2):
-        pair = float(rho[k] + rho[k + 1])
-        if pair <= 0.0:
-            break
-        pair = min(pair, prev)
-        tau += 2.0 * pair
-        prev = pair
+    pairs = rho[: n - 1 : 2] + rho[1:n:2]  # rho_2m + rho_2m+1
+    stop = np.flatnonzero(pairs <= 0.0)
+    pairs = np.minimum.accumulate(pairs[: stop[0]] if len(stop) else pairs)
+    tau = -1.0 + 2.0 * float(pairs.sum())
     return float(min(max(n / max(tau, 1e-12), 1.0), n))
 
 
@@ -245,23 +247,24 @@ class AxisConsistency:
         share: fraction of epochs with ``|error| < k sigma``.
         n_eff: independent samples the epochs are worth (:func:`effective_sample_size`).
         low, high: 95 % interval of the share (:func:`share_interval`).
-        z_rms: RMS of ``error / sigma`` (1 for honest Gaussian sigmas).
+        error_sigma_rms: RMS of ``error / sigma`` (1 for honest Gaussian sigmas).
     """
 
     share: float
     n_eff: float
     low: float
     high: float
-    z_rms: float
+    error_sigma_rms: float
 
 
-def consistency_detail(traj: Trajectory, truth: Trajectory, k: float = 2.0) -> dict[str, AxisConsistency]:
+def consistency_detail(e: Errors, k: float = 2.0) -> dict[str, AxisConsistency]:
     """Per position axis E, N, U: the share inside ``k`` sigma with its effective sample size.
 
+    ``e``: the errors :func:`compute_errors` gave.
+
     Raises:
-        FgnavError: if the trajectory has no position sigma, or does not overlap the truth.
+        FgnavError: if the trajectory had no position sigma.
     """
-    e = compute_errors(traj, truth)
     if e.sigma_p is None:
         raise FgnavError("the trajectory has no position sigma (sigma_e, sigma_n, sigma_u columns)")
     out = {}
@@ -273,6 +276,18 @@ def consistency_detail(traj: Trajectory, truth: Trajectory, k: float = 2.0) -> d
         lo, hi = share_interval(share, n)
         out[name] = AxisConsistency(share, n, lo, hi, float(np.sqrt(np.mean(z * z))) if len(z) else math.nan)
     return out
+
+
+def consistency_summary(detail: Mapping[str, AxisConsistency]) -> dict[str, Any]:
+    """:func:`consistency_detail` and its :func:`consistency_verdict` as plain data.
+
+    ``{"axes": {"E": {share, n_eff, low, high, error_sigma_rms}, ...}, "verdict": ...}``, as
+    ``fgnav stats --json`` and the report's ``qc.json`` carry it.
+    """
+    return {
+        "axes": {k: dataclasses.asdict(a) for k, a in detail.items()},
+        "verdict": consistency_verdict([a.share for a in detail.values()], [a.n_eff for a in detail.values()]),
+    }
 
 
 def table4(results: dict[str, Trajectory], truth: Trajectory, *, with_paper: bool = True) -> pd.DataFrame:

@@ -377,9 +377,9 @@ def analyze(
     from fgnav.ppk.evaluate import (
         compute_errors,
         consistency_detail,
-        consistency_verdict,
+        consistency_summary,
         error_statistics,
-        sigma_consistency,
+        shares_inside,
     )
 
     o = options or QcOptions()
@@ -484,20 +484,14 @@ def analyze(
     if truth is not None:
         errors = compute_errors(traj, truth)
         st = error_statistics(traj, truth)
-        cons = sigma_consistency(traj, truth)
+        cons = shares_inside(errors)
         truth_summary = {
             "epochs": int(len(errors.t_s)),
             "statistics": {row: {c: float(v) for c, v in st.loc[row].items()} for row in st.index},
             "inside_2sigma": {k: (None if v != v else float(v)) for k, v in cons.items()},
         }
-        if traj.sigma_p is not None:
-            det = consistency_detail(traj, truth)
-            truth_summary["inside_2sigma_samples"] = {
-                k: {"n_eff": a.n_eff, "low": a.low, "high": a.high, "error_sigma_rms": a.z_rms} for k, a in det.items()
-            }
-            truth_summary["inside_2sigma_verdict"] = consistency_verdict(
-                [a.share for a in det.values()], [a.n_eff for a in det.values()]
-            )
+        if errors.sigma_p is not None:
+            truth_summary["inside_2sigma_samples"] = consistency_summary(consistency_detail(errors))
     notes = [n.strip() for n in str(traj.meta.get("notes", "")).split(";") if n.strip()]
     timings = getattr(solution, "timings_s", None) or None
     if timings is None and traj.meta.get("timings_s"):

@@ -244,9 +244,9 @@ def render_html(
                 "<p id='consistency-samples'>position, independent samples (95 % interval of the share): "
                 + ", ".join(
                     f"{_e(k)} {a['n_eff']:.0f} ({100 * a['low']:.0f}-{100 * a['high']:.0f} %)"
-                    for k, a in samples.items()
+                    for k, a in samples["axes"].items()
                 )
-                + f"; verdict: {_e(truth.get('inside_2sigma_verdict', ''))}</p>"
+                + f"; verdict: {_e(samples['verdict'])}</p>"
             )
     else:
         parts.append('<p class="na">no truth given</p>')
