@@ -298,12 +298,18 @@ def _clean_share(sc: Scenario, seed: int, bias_walk: bool) -> tuple[float, float
         PaperScenario(seed=seed, duration_s=sc.duration_s, laser=sc.stations, radar=sc.stations, bias_walk=bias_walk)
     )
     tr = ppk.solve(sim.flight, sim.rig, method="batch").trajectory
-    truth = sim.truth
-    p = np.column_stack([np.interp(tr.t_s, truth.t_s, truth.enu_p[:, i]) for i in range(3)])
-    a, b = sc.window if sc.window is not None else (60.0, sc.duration_s)
-    w = (tr.t_s >= a) & (tr.t_s <= a + b)
-    inside = np.abs(tr.enu_p - p) <= 2 * tr.sigma_p
+    err, w = _window_errors(sc, sim.truth, tr)
+    inside = np.abs(err) <= 2 * tr.sigma_p
     return tuple(float(v) for v in inside[w].mean(axis=0))  # type: ignore[return-value]
+
+
+def _window_errors(sc: Scenario, truth: object, tr: object) -> tuple[np.ndarray, np.ndarray]:
+    """``(position error at the trajectory's epochs, mask of the scenario's window)``."""
+    t, P = truth.t_s, truth.enu_p  # type: ignore[attr-defined]
+    p = np.column_stack([np.interp(tr.t_s, t, P[:, i]) for i in range(3)])  # type: ignore[attr-defined]
+    a, b = sc.window if sc.window is not None else (60.0, sc.duration_s)
+    w = (tr.t_s >= a) & (tr.t_s <= a + b)  # type: ignore[attr-defined]
+    return tr.enu_p - p, w  # type: ignore[attr-defined]
 
 
 def run_scenario(
@@ -344,11 +350,8 @@ def run_scenario(
         dt = time.perf_counter() - t0
         tr = sol.trajectory
         truth = sim.truth
-        p = np.column_stack([np.interp(tr.t_s, truth.t_s, truth.enu_p[:, i]) for i in range(3)])
-        err = tr.enu_p - p
+        err, w = _window_errors(sc, truth, tr)
         inside = np.abs(err) <= 2 * tr.sigma_p
-        a, b = sc.window if sc.window is not None else (60.0, sc.duration_s)
-        w = (tr.t_s >= a) & (tr.t_s <= a + b)
         flagged = float("nan")
         if method == "combined" and "gnss_available" in tr.extra:
             ex = {k: np.asarray(v, float) for k, v in tr.extra.items()}
