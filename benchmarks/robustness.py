@@ -3,14 +3,18 @@
 """Reliability campaign of issue 16: readers under malformed input, solvers under sensor faults.
 
     PYTHONPATH=src python benchmarks/robustness.py [--text-cases 1000] [--binary-cases 300]
-        [--cli-cases 10] [--workers 2] [--only READER ...] [--scenarios NAME ...]
+        [--cli-cases 10] [--cli-text-cases N --cli-binary-cases N] [--cli-launch exec|fork]
+        [--workers 2] [--only READER ...] [--scenarios NAME ...]
         [--skip readers|cli|faults ...] [--details] [--markdown OUT.md]
 
 Part 1, readers in-process: for every reader (``fgnav.testing.campaign.READERS``) the seed log
 with one built-in fault or one mutation (truncation, byte flips, NaN/inf, huge values,
 duplicated and backward stamps, missing and extra columns, wrong units and encodings, YAML of
-wrong shapes ...), each case in a forked worker with a 20 s limit. Part 2: a sample of the same
-cases through ``python -m fgnav`` (import / rig check). Part 3: fault scenarios of the
+wrong shapes ...), each case in a forked worker with a 20 s limit. Part 2: cases of another seed
+through the CLI (import / rig check): ``python -m fgnav`` per case (``--cli-launch exec``, a
+sample: about 1 s of interpreter start each), or the same entry point in a child forked from
+this process (``fork``, about 0.15 s a case: the issue's 1000 per text reader and 300 per binary
+format, ``--cli-text-cases 1000 --cli-binary-cases 300``). Part 3: fault scenarios of the
 simulated paper flight (``fgnav.sim.faults``), each solved with the default method (combined)
 and batch: completion, QC-flagged epochs, share of epochs inside 2 sigma in the fault window and
 over the flight, the largest horizontal error in the window, and the true and false rejection
@@ -430,7 +434,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--text-cases", type=int, default=1000, help="cases per text reader")
     ap.add_argument("--binary-cases", type=int, default=300, help="cases per binary format")
-    ap.add_argument("--cli-cases", type=int, default=10, help="cases per reader through python -m fgnav")
+    ap.add_argument("--cli-cases", type=int, default=10, help="cases per reader through the CLI")
+    ap.add_argument(
+        "--cli-text-cases", type=int, default=None, help="cases per text reader through the CLI (default --cli-cases)"
+    )
+    ap.add_argument(
+        "--cli-binary-cases",
+        type=int,
+        default=None,
+        help="cases per binary format through the CLI (default --cli-cases)",
+    )
+    ap.add_argument(
+        "--cli-launch",
+        choices=("exec", "fork"),
+        default="exec",
+        help="exec: a new python -m fgnav per case; fork: the same CLI entry point in a child forked from a parent "
+        "that imported it (campaign.run_cli_cases), about 0.15 s a case instead of 1 s",
+    )
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--only", nargs="*", default=None, help="readers to run (names of the table)")
     ap.add_argument("--scenarios", nargs="*", default=None, help="fault scenarios to run (name prefixes)")
@@ -462,11 +482,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         res = campaign.run_cases(reader_cases(names, args.text_cases, args.binary_cases), workers=args.workers)
         parts.append(report_readers(res, f"Readers, in-process ({time.perf_counter() - t0:.0f} s)", args.details))
         print(parts[-1], flush=True)
-    if "cli" not in args.skip and args.cli_cases > 0:
+    n_text = args.cli_cases if args.cli_text_cases is None else args.cli_text_cases
+    n_binary = args.cli_cases if args.cli_binary_cases is None else args.cli_binary_cases
+    if "cli" not in args.skip and max(n_text, n_binary) > 0:
         t0 = time.perf_counter()
-        cases = [c for n in names for c in campaign.make_cases(n, args.cli_cases, seed=61)]
-        res = campaign.run_cli_cases(cases, workers=args.workers)
-        parts.append(report_readers(res, f"Readers, through the CLI ({time.perf_counter() - t0:.0f} s)", args.details))
+        cases = [
+            c for n in names for c in campaign.make_cases(n, n_text if campaign.READERS[n].text else n_binary, seed=61)
+        ]
+        res = campaign.run_cli_cases(cases, workers=args.workers, launch=args.cli_launch)
+        how = "python -m fgnav" if args.cli_launch == "exec" else "the CLI entry point, forked"
+        parts.append(
+            report_readers(res, f"Readers, through the CLI ({how}; {time.perf_counter() - t0:.0f} s)", args.details)
+        )
         print(parts[-1], flush=True)
     if "faults" not in args.skip:
         rows: list[FaultRow] = []

@@ -779,35 +779,49 @@ def table(counts: dict[str, dict[str, int]], *, title: str = "reader") -> str:
 # ---- through the CLI ----------------------------------------------------------------------
 
 
-def _cli_one(case: Case, root: Path, cache: dict[tuple[str, str], Path], reference: Any, time_limit_s: float) -> Result:
+def _cli_args(case: Case, d: Path) -> list[str]:
+    return [a.replace("{d}", str(d)).replace("{out}", str(d / "out_flight")) for a in READERS[case.reader].cli]
+
+
+def _exec_cli(args: list[str], time_limit_s: float) -> tuple[int, str, str] | None:
+    """``python -m fgnav ARGS`` in a new interpreter: exit code, stdout, stderr; None over the limit."""
     import subprocess
 
-    spec = READERS[case.reader]
-    d, expect = prepare(case, root, cache)
-    out = d / "out_flight"
-    args = [a.replace("{d}", str(d)).replace("{out}", str(out)) for a in spec.cli]
     env = {
         **os.environ,
         "PYTHONPATH": os.pathsep.join([str(Path(__file__).resolve().parents[2]), os.environ.get("PYTHONPATH", "")]),
     }
-    t0 = time.perf_counter()
     try:
         proc = subprocess.run(
             [sys.executable, "-m", "fgnav", *args], capture_output=True, text=True, timeout=time_limit_s, env=env
         )
     except subprocess.TimeoutExpired:
-        shutil.rmtree(d, ignore_errors=True)
-        return Result(case, "hang", f"over {time_limit_s:.0f} s", False, time.perf_counter() - t0)
-    dt = time.perf_counter() - t0
-    err_lines = proc.stderr.splitlines()
+        return None
+    return proc.returncode, proc.stdout, proc.stderr
+
+
+def _classify_cli(
+    case: Case,
+    d: Path,
+    expect: Expect,
+    reference: Any,
+    run: tuple[int, str, str] | None,
+    time_limit_s: float,
+    dt: float,
+) -> Result:
+    """The outcome of one CLI run (``run``: exit code, stdout, stderr; None when it hung)."""
+    if run is None:
+        return Result(case, "hang", f"over {time_limit_s:.0f} s", False, dt)
+    returncode, stdout, stderr = run
+    err_lines = stderr.splitlines()
     own = ("fgnav: ", "warning: ", "INFO ", "WARNING ", "DEBUG ", "ERROR ")
-    foreign = [ln for ln in err_lines if not ln.startswith(own)] + proc.stdout.splitlines()
+    foreign = [ln for ln in err_lines if not ln.startswith(own)] + stdout.splitlines()
     noisy = len([ln for ln in foreign if ln.strip()]) > NOISE_LINES + 20  # stdout holds our own summary lines too
     try:
-        if "Traceback (most recent call last)" in proc.stderr:
+        if "Traceback (most recent call last)" in stderr:
             last = next((ln for ln in reversed(err_lines) if ln.strip()), "")
             return Result(case, "traceback", last[:200], noisy, dt)
-        if proc.returncode != 0:
+        if returncode != 0:
             errs = [ln for ln in err_lines if ln.startswith("fgnav: error: ")]
             ok = len(errs) == 1 and str(d) in errs[0] and not any(s in errs[0] for s in ("np.", "array(", "dtype="))
             return Result(case, "error" if ok else "bad_message", (errs or err_lines or [""])[-1][:200], noisy, dt)
@@ -815,7 +829,7 @@ def _cli_one(case: Case, root: Path, cache: dict[tuple[str, str], Path], referen
             return Result(case, "garbage" if expect is Expect.DETECT else "accepted", "", noisy, dt)
         from fgnav.io import read_flight_csv
 
-        flight = read_flight_csv(out)
+        flight = read_flight_csv(d / "out_flight")
         warned = any(ln.startswith("warning: ") for ln in err_lines)
         problems = flight_problems(flight, reference if case.fault == "none" else None)
         if problems:
@@ -831,8 +845,134 @@ def _cli_one(case: Case, root: Path, cache: dict[tuple[str, str], Path], referen
         return Result(case, "warned" if warned else "accepted", "", noisy, dt)
     except Exception as err:  # reading back the CLI's output failed: what it wrote is garbage
         return Result(case, "garbage", f"output unreadable: {type(err).__name__}: {err}"[:200], noisy, dt)
+
+
+def _cli_one(case: Case, root: Path, cache: dict[tuple[str, str], Path], reference: Any, time_limit_s: float) -> Result:
+    d, expect = prepare(case, root, cache)
+    t0 = time.perf_counter()
+    try:
+        run = _exec_cli(_cli_args(case, d), time_limit_s)
+        return _classify_cli(case, d, expect, reference, run, time_limit_s, time.perf_counter() - t0)
     finally:
         shutil.rmtree(d, ignore_errors=True)
+
+
+FORK_PRELOAD = ("fgnav.cli.main", "rosbags.rosbag1", "rosbags.rosbag2", "mcap.reader", "pyulog", "pymavlink.mavutil")
+"""Modules the fork launcher's parent imports once, so a case costs its own work only."""
+
+
+def _cli_child(args: list[str], out: Path, err: Path) -> None:  # pragma: no cover - runs in a forked child
+    """The body of ``python -m fgnav ARGS`` in a forked child: its streams to ``out``/``err``, then ``os._exit``."""
+    import logging
+    import warnings
+
+    code = 1
+    try:
+        for fd, path in ((1, out), (2, err)):
+            f = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+            os.dup2(f, fd)
+            os.close(f)
+        # the streams a new interpreter has on those descriptors (the parent's may be replaced, as
+        # pytest replaces them, and would not write to the descriptors at all)
+        import locale
+
+        enc = locale.getpreferredencoding(False)
+        sys.stdout = open(1, "w", encoding=enc, closefd=False)  # noqa: SIM115 - the process's stream
+        sys.stderr = open(2, "w", encoding=enc, errors="backslashreplace", buffering=1, closefd=False)  # noqa: SIM115
+        # a new interpreter's state: no logging handlers or levels from the parent, default warnings
+        root_logger = logging.getLogger()
+        for h in list(root_logger.handlers):
+            root_logger.removeHandler(h)
+        root_logger.setLevel(logging.WARNING)
+        # Python's filters without -W or -X dev, as a new ``python -m fgnav`` starts (the last
+        # added is the first matched)
+        warnings.resetwarnings()
+        warnings.filterwarnings("ignore", category=ResourceWarning)
+        warnings.filterwarnings("ignore", category=ImportWarning)
+        warnings.filterwarnings("ignore", category=PendingDeprecationWarning)
+        warnings.filterwarnings("ignore", category=DeprecationWarning)
+        warnings.filterwarnings("default", category=DeprecationWarning, module="__main__")
+        from fgnav.cli.main import cli
+
+        try:
+            cli.main(args=args, prog_name="python -m fgnav", standalone_mode=True)
+            code = 0
+        except SystemExit as e:  # how click ends in standalone mode
+            code = e.code if isinstance(e.code, int) else (0 if e.code is None else 1)
+        except BaseException:  # what the interpreter would print for an uncaught exception
+            traceback.print_exc()
+            code = 1
+    finally:
+        with contextlib.suppress(Exception):
+            sys.stdout.flush()
+        with contextlib.suppress(Exception):
+            sys.stderr.flush()
+        os._exit(code)
+
+
+def _run_cli_forked(
+    cases: Sequence[Case],
+    root: Path,
+    cache: dict[tuple[str, str], Path],
+    refs: dict[str, Any],
+    workers: int,
+    time_limit_s: float,
+    progress: Callable[[Result], None] | None,
+) -> list[Result]:
+    """The CLI cases in children forked from this process, ``workers`` at a time, each with a time limit."""
+    import importlib
+    import signal
+
+    for name in FORK_PRELOAD:
+        with contextlib.suppress(ImportError):
+            importlib.import_module(name)
+    io_dir = root / "cli-io"
+    io_dir.mkdir(exist_ok=True)
+    results: list[Result] = []
+    pending = list(cases)
+    running: dict[int, tuple[Case, Path, Expect, Path, Path, float]] = {}
+    started = 0
+    while pending or running:
+        while pending and len(running) < max(1, workers):
+            c = pending.pop(0)
+            d, expect = prepare(c, root, cache)
+            out, err = io_dir / f"{started}.out", io_dir / f"{started}.err"
+            started += 1
+            sys.stdout.flush()
+            sys.stderr.flush()
+            pid = os.fork()
+            if pid == 0:  # pragma: no cover - the child
+                _cli_child(_cli_args(c, d), out, err)
+            running[pid] = (c, d, expect, out, err, time.perf_counter())
+        time.sleep(0.002)
+        for pid in list(running):
+            c, d, expect, out, err, t0 = running[pid]
+            done, status = os.waitpid(pid, os.WNOHANG)
+            dt = time.perf_counter() - t0
+            run: tuple[int, str, str] | None
+            if done == 0:
+                if dt <= time_limit_s:
+                    continue
+                os.kill(pid, signal.SIGKILL)
+                os.waitpid(pid, 0)
+                run = None
+            else:
+                run = (
+                    os.waitstatus_to_exitcode(status),
+                    out.read_text(errors="replace") if out.exists() else "",
+                    err.read_text(errors="replace") if err.exists() else "",
+                )
+            del running[pid]
+            try:
+                r = _classify_cli(c, d, expect, refs.get(c.reader), run, time_limit_s, dt)
+            finally:
+                shutil.rmtree(d, ignore_errors=True)
+                out.unlink(missing_ok=True)
+                err.unlink(missing_ok=True)
+            results.append(r)
+            if progress is not None:
+                progress(r)
+    return results
 
 
 def run_cli_cases(
@@ -841,8 +981,19 @@ def run_cli_cases(
     workers: int = 2,
     time_limit_s: float = TIME_LIMIT_S,
     progress: Callable[[Result], None] | None = None,
+    launch: str = "exec",
 ) -> list[Result]:
-    """Run cases through ``python -m fgnav`` (one process per case, ``workers`` at a time)."""
+    """Run cases through the CLI, ``workers`` at a time.
+
+    ``launch``: ``exec`` runs ``python -m fgnav`` (a new interpreter per case, about 1 s of start
+    each); ``fork`` runs the same entry point (``fgnav.cli.main.cli``, standalone: the same exit
+    code, stdout and stderr, an uncaught exception printed as the interpreter prints it) in a
+    child forked from this process after it imported the CLI and the readers' libraries
+    (:data:`FORK_PRELOAD`), with the logging and warning state of a new interpreter. What only a
+    new interpreter shows (messages printed while those libraries import) is left to ``exec``.
+    """
+    if launch not in ("exec", "fork"):
+        raise ValueError(f"launch must be 'exec' or 'fork', not {launch!r}")
     from concurrent.futures import ThreadPoolExecutor
 
     root = Path(tempfile.mkdtemp(prefix="fgnav-cli-campaign-"))
@@ -851,12 +1002,16 @@ def run_cli_cases(
         cache: dict[tuple[str, str], Path] = {}
         for c in cases:
             prepare(Case(c.reader, -1, c.fault), root, cache)
-        results: list[Result] = []
-        with ThreadPoolExecutor(max_workers=max(1, workers)) as ex:
-            for r in ex.map(lambda c: _cli_one(c, root, cache, refs.get(c.reader), time_limit_s), cases):
-                results.append(r)
-                if progress is not None:
-                    progress(r)
+        if launch == "fork":
+            results = _run_cli_forked(cases, root, cache, refs, workers, time_limit_s, progress)
+        else:
+            results = []
+            with ThreadPoolExecutor(max_workers=max(1, workers)) as ex:
+                for r in ex.map(lambda c: _cli_one(c, root, cache, refs.get(c.reader), time_limit_s), cases):
+                    results.append(r)
+                    if progress is not None:
+                        progress(r)
     finally:
         shutil.rmtree(root, ignore_errors=True)
+    results.sort(key=lambda r: (list(READERS).index(r.case.reader), r.case.index))
     return results
