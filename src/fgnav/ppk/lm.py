@@ -164,6 +164,32 @@ def colamd_ordering(gfg: gtsam.GaussianFactorGraph, last: Sequence[int] = ()) ->
     return gtsam.Ordering.ColamdConstrainedLastGaussianFactorGraph(gfg, kv)
 
 
+class DampingCache:
+    """Damping priors kept across the optimizations of one sliding-window pass.
+
+    Consecutive windows share most of their variables and go through the same dampings (every
+    optimization starts at ``lambda_initial``): a variable's ``sqrt(lambda) I`` prior at a given
+    ``lambda`` is built once and shared by every damped system that needs it (gtsam's elimination
+    does not modify the factors it is given). Entries of variables that have left the optimized set
+    are dropped at the next optimization, so the cache holds about one window's variables.
+    """
+
+    def __init__(self) -> None:
+        self.factors: dict[tuple[int, ...], dict[float, gtsam.JacobianFactor]] = {}
+        """Per variable (a keyframe's pose, velocity and bias keys for their joint prior, else the
+        variable's key), the prior at each exact ``lambda``."""
+        self.dims: dict[int, int] = {}
+        """Tangent dimension of each variable seen."""
+
+    def keep_only(self, keys: Sequence[int]) -> None:
+        """Forget the variables not in ``keys``."""
+        want = set(keys)
+        for t in [t for t in self.factors if not want.issuperset(t)]:
+            del self.factors[t]
+        for k in [k for k in self.dims if k not in want]:
+            del self.dims[k]
+
+
 def _snap(lam: float) -> float:
     """``lam`` on a grid of quarter decades (each damping's priors are built once and cached)."""
     return float(10.0 ** (round(4.0 * math.log10(lam)) / 4.0))
@@ -178,6 +204,7 @@ def optimize(
     *,
     last_keys: Sequence[int] = (),
     forget: bool = True,
+    cache: DampingCache | None = None,
 ) -> LmResult:
     """Minimize the cost of ``graph`` and ``blocks`` from ``values``.
 
@@ -190,12 +217,24 @@ def optimize(
         last_keys: keys the default ordering eliminates last (:func:`colamd_ordering`).
         forget: drop the blocks' kept evaluation at the result (False: a linearization at
             ``result.values`` that follows reuses it; the caller then calls the blocks' ``forget``).
+        cache: damping priors shared with other optimizations over overlapping variables (a
+            sliding window's, :class:`DampingCache`); the same priors, built fewer times.
     """
     p = params or LmParams()
     t0 = time.perf_counter()
     keys = list(values.keys())
     zero = values.zeroVectors()
-    dim_of = {k: zero.at(k).shape[0] for k in keys}
+    if cache is None:
+        dim_of = {k: zero.at(k).shape[0] for k in keys}
+        store: dict[tuple[int, ...], dict[float, gtsam.JacobianFactor]] = {}
+    else:
+        cache.keep_only(keys)
+        known = cache.dims
+        for k in keys:
+            if k not in known:
+                known[k] = zero.at(k).shape[0]
+        dim_of = {k: known[k] for k in keys}
+        store = cache.factors
     current = gtsam.Values(values)
     # ``current`` and every trial are new objects, never modified: the blocks may keep their
     # evaluation at a trial for the linearization there when the step is accepted
@@ -221,17 +260,27 @@ def optimize(
     def damping(lam: float) -> gtsam.GaussianFactorGraph:
         # lambda moves on a grid of quarter decades: build each set of damping priors once; one factor per
         # keyframe (its pose, velocity and bias: the same quadratic as three, a third of the factors)
+        # (the priors themselves are kept per variable and exact lambda: in ``cache`` across optimizations)
         key = round(math.log10(lam), 6)
         if key not in damping_cache:
             s = math.sqrt(lam)
             scaled = {d: e * s for d, e in eyes.items()}
             ax, av, ab = (A * s for A in node_blocks)
             g = gtsam.GaussianFactorGraph()
-            for kx, kv, kb in nodes:
-                g.push_back(gtsam.JacobianFactor(kx, ax, kv, av, kb, ab, zeros[15], unit[15]))
+            for node in nodes:
+                at = store.setdefault(node, {})
+                f = at.get(lam)
+                if f is None:
+                    kx, kv, kb = node
+                    f = at[lam] = gtsam.JacobianFactor(kx, ax, kv, av, kb, ab, zeros[15], unit[15])
+                g.push_back(f)
             for k in singles:
-                d = dim_of[k]
-                g.push_back(gtsam.JacobianFactor(k, scaled[d], zeros[d], unit[d]))
+                at = store.setdefault((k,), {})
+                f = at.get(lam)
+                if f is None:
+                    d = dim_of[k]
+                    f = at[lam] = gtsam.JacobianFactor(k, scaled[d], zeros[d], unit[d])
+                g.push_back(f)
             damping_cache[key] = g
         return damping_cache[key]
 
@@ -321,6 +370,7 @@ def optimize_descending(
     continuations: int = CONTINUATIONS,
     last_keys: Sequence[int] = (),
     forget: bool = True,
+    cache: DampingCache | None = None,
 ) -> LmResult:
     """:func:`optimize`, run ``continuations`` more times while it ends at its iteration limit.
 
@@ -328,11 +378,11 @@ def optimize_descending(
     than the limit while the cost still falls: the slowest crabbed in-air start needs 73. Judging a
     solution (a variance estimate, a robust reweighting) at such a point judges the optimizer.
     """
-    res = optimize(graph, values, params, None, blocks, last_keys=last_keys, forget=forget)
+    res = optimize(graph, values, params, None, blocks, last_keys=last_keys, forget=forget, cache=cache)
     for _ in range(continuations):
         if res.status is not LmStatus.MAX_ITERATIONS:
             break
-        more = optimize(graph, res.values, params, None, blocks, last_keys=last_keys, forget=forget)
+        more = optimize(graph, res.values, params, None, blocks, last_keys=last_keys, forget=forget, cache=cache)
         res = dataclasses.replace(
             more,
             iterations=res.iterations + more.iterations,

@@ -68,7 +68,7 @@ from fgnav.ppk.fusion import (
     pass_trajectory,
 )
 from fgnav.ppk.keys import B, V, X, key_index
-from fgnav.ppk.lm import LmParams, LmResult, LmStatus, linearize, optimize, optimize_descending
+from fgnav.ppk.lm import DampingCache, LmParams, LmResult, LmStatus, linearize, optimize, optimize_descending
 from fgnav.ppk.marginalize import (
     dense_hessian,
     joint_marginal_covariance,
@@ -236,6 +236,7 @@ def run_pass(
     covariance_fallbacks = 0
     t_opt = t_marg = t_cov = 0.0
     bootstrap = replace(po.lm, max_iterations=max(po.lm.max_iterations, opts.bootstrap_iterations))
+    damping = DampingCache()  # consecutive windows share most variables and their damping priors
     bar = progress.task(f"{'backward' if backward else 'forward'} pass", total=-(-K // S), unit="windows")
     while b < K:
         new = order[b : min(b + S, K)]
@@ -244,16 +245,19 @@ def run_pass(
         win = order[a:b]
         lo, hi = int(win.min()), int(win.max())
         t0 = time.perf_counter()
-        step = _solve_window(pb, chain, opts, values, priors, state, lo, hi, a, b, bootstrap if a == 0 else po.lm)
+        lm = bootstrap if a == 0 else po.lm
+        step = _solve_window(pb, chain, opts, values, priors, state, lo, hi, a, b, lm, damping)
         if not step.consistent and opts.reinitialize:
-            step, priors = _recover(pb, chain, opts, values, priors, state, order, lo, hi, a, b, aided, bootstrap, step)
+            step, priors = _recover(
+                pb, chain, opts, values, priors, state, order, lo, hi, a, b, aided, bootstrap, step, damping
+            )
             if step.reinit:
                 reinits.append(f"{pb.t_nodes[lo]:.1f}-{pb.t_nodes[hi]:.1f} s: {step.reinit}")
         r = step.result
         iters += r.iterations
         if po.second_stage and step.consistent and update(state, pb.rows, r.values, po, lo, hi):
             graph, blocks = _factors(pb, chain, lo, hi, a, b, priors, state)
-            r2 = optimize(graph, r.values, po.lm, None, blocks, last_keys=[e.key for e in pb.extra])
+            r2 = optimize(graph, r.values, po.lm, None, blocks, last_keys=[e.key for e in pb.extra], cache=damping)
             iters += r2.iterations
             stage2 += 1
             if r2.status not in (LmStatus.NOT_FINITE, LmStatus.INDETERMINATE):
@@ -265,8 +269,8 @@ def run_pass(
         t_opt += t1 - t0
         n_out = max(0, (b - a) - W) if b < K else b - a
         leaving = order[a : a + n_out]
-        graph, blocks = _factors(pb, chain, lo, hi, a, b, priors, state)
-        if lagged_covariance and n_out:
+        if lagged_covariance and n_out:  # the window's factors again only for its marginals
+            graph, blocks = _factors(pb, chain, lo, hi, a, b, priors, state)
             covariance_fallbacks += rec.lagged_covariance(graph, blocks, values, leaving)
         rec.record_lagged(values, leaving, pb.qc_counts(leaving, state), step.consistent, chain.keys_at)
         if n_out:
@@ -405,6 +409,7 @@ def _solve_window(
     a: int,
     b: int,
     lm: LmParams,
+    damping: DampingCache | None = None,
 ) -> _Step:
     graph, blocks = _factors(pb, chain, lo, hi, a, b, priors, state)
     last = [e.key for e in pb.extra]  # flight-wide states: eliminated last
@@ -414,8 +419,9 @@ def _solve_window(
         # the batch smoother, it is given more runs while it is still descending at its limit.
         # A first window with more to come is not: the next windows go on converging it (a
         # 120 s paper flight's backward pass: 80 more iterations, the same output)
-        return _check(pb, blocks, optimize_descending(graph, values, lm, blocks, last_keys=last), opts)
-    return _check(pb, blocks, optimize(graph, values, lm, None, blocks, last_keys=last), opts)
+        res = optimize_descending(graph, values, lm, blocks, last_keys=last, cache=damping)
+        return _check(pb, blocks, res, opts)
+    return _check(pb, blocks, optimize(graph, values, lm, None, blocks, last_keys=last, cache=damping), opts)
 
 
 def _recover(
@@ -433,6 +439,7 @@ def _recover(
     aided: np.ndarray,
     lm: LmParams,
     failed: _Step,
+    damping: DampingCache | None = None,
 ) -> tuple[_Step, list[gtsam.NonlinearFactor]]:
     """Re-initialize a window that failed its consistency check.
 
@@ -451,7 +458,7 @@ def _recover(
         if aided[i]:
             v1.update(X(i), gtsam.Pose3(v1.atPose3(X(i)).rotation(), pb.P_init[i]))
             v1.update(V(i), pb.V_init[i])
-    s1 = _solve_window(pb, chain, opts, v1, priors, state, lo, hi, a, b, lm)
+    s1 = _solve_window(pb, chain, opts, v1, priors, state, lo, hi, a, b, lm, damping)
     if s1.consistent:
         s1.reinit = f"positions from the fixes (bad fraction {failed.fraction_bad:.2f} -> {s1.fraction_bad:.2f})"
         return s1, priors
@@ -469,7 +476,7 @@ def _recover(
             v2.update(X(i), gtsam.Pose3(gtsam.Rot3(R), p))
             v2.update(V(i), pb.V_init[i] if aided[i] else Rz @ v1.atVector(V(i)))
         pri = restart_priors(v2)
-        s2 = _solve_window(pb, chain, opts, v2, pri, state, lo, hi, a, b, lm)
+        s2 = _solve_window(pb, chain, opts, v2, pri, state, lo, hi, a, b, lm, damping)
         tried.append((s2, pri, yaw_deg))
         if s2.consistent:
             break
