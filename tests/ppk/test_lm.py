@@ -9,7 +9,7 @@ import pytest
 from fgnav.ppk.factors.blocks import GnssPositionBlock
 from fgnav.ppk.factors.noise import noise_model
 from fgnav.ppk.keys import X, x_keys
-from fgnav.ppk.lm import LmParams, LmStatus, linearize, optimize, optimize_descending
+from fgnav.ppk.lm import DampingCache, LmParams, LmStatus, linearize, optimize, optimize_descending
 from fgnav.ppk.marginalize import marginal_prior
 from fgnav.rig import LossKind, RobustLoss
 
@@ -63,6 +63,33 @@ def test_lm_equals_gtsam_levenberg_marquardt(rng: np.random.Generator) -> None:
     for i in range(12):
         d = expected.atPose3(X(i)).localCoordinates(ours.values.atPose3(X(i)))
         assert np.abs(d).max() < 1e-6
+
+
+def test_damping_cache_and_kept_norms_change_no_number(rng: np.random.Generator) -> None:
+    truth, graph = _pose_chain(rng, 12)
+    lever = np.array([0.2, -0.1, 0.4])
+    z = np.array([p.transformFrom(lever) for p in truth]) + rng.normal(0, 0.5, (12, 3))
+
+    def block() -> GnssPositionBlock:
+        return GnssPositionBlock(
+            x_keys=x_keys(np.arange(12)), z=z, sigma=np.full((12, 3), 0.5), source=np.arange(12), lever=lever
+        )
+
+    init = _perturbed(truth, rng, 0.2)
+    plain = optimize(graph, init, blocks=[block()])
+    cache = DampingCache()
+    optimize(graph, _perturbed(truth, rng, 0.2), blocks=[block()], cache=cache)  # fills the cache
+    assert cache.factors
+    b = block()
+    cached = optimize(graph, init, blocks=[b], cache=cache, forget=False)
+    assert cached.history == plain.history and cached.iterations == plain.iterations
+    for i in range(12):
+        assert np.array_equal(cached.values.atPose3(X(i)).matrix(), plain.values.atPose3(X(i)).matrix())
+    # the norms at the result come from the evaluation the optimizer kept there: the same numbers
+    assert b.__dict__["_kept"][0] is cached.values
+    np.testing.assert_array_equal(b.norms(cached.values), block().norms(cached.values))
+    cache.keep_only([X(i) for i in range(6)])  # the keys left: their priors are dropped
+    assert all(set(k) <= {X(i) for i in range(6)} for k in cache.factors)
 
 
 def test_lm_status_reports_what_happened(rng: np.random.Generator) -> None:

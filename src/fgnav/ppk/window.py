@@ -42,7 +42,7 @@ import multiprocessing as mp
 import pickle
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import gtsam
@@ -56,7 +56,7 @@ from fgnav.core.streams import FlightStreams
 from fgnav.errors import SolverError
 from fgnav.frames import rot_z
 from fgnav.io.flight import Flight
-from fgnav.ppk.factors.blocks import GaussMarkovRows, GnssPositionBlock, StationBlock
+from fgnav.ppk.factors.blocks import GaussMarkovRows, GnssPositionBlock, GnssVelocityBlock, StationBlock
 from fgnav.ppk.factors.noise import noise_model
 from fgnav.ppk.fusion import (
     STATE_DIM,
@@ -161,23 +161,32 @@ class _Step:
     consistent: bool
     fraction_bad: float
     reinit: str = ""
+    norms: dict[str, FloatArray] = field(default_factory=dict)
+    """Nominal whitened group norms at ``result.values`` of the window's GNSS and station rows, by
+    the name of their block in the flight's rows (:func:`fgnav.ppk.problem.update` takes them)."""
 
 
 def window_consistency(
-    blocks: list[Any], values: gtsam.Values, gnss_sigma: float, track_sigma: float
+    blocks: list[Any],
+    values: gtsam.Values,
+    gnss_sigma: float,
+    track_sigma: float,
+    norms: dict[str, FloatArray] | None = None,
 ) -> tuple[int, float]:
     """Rows checked and fraction of them beyond the outlier thresholds, at ``values``.
 
     A converged window fits its GNSS and station data up to a few outliers; one that has diverged
-    (a wrong attitude, a poor start) misfits most of it. Norms are with the nominal sigmas.
+    (a wrong attitude, a poor start) misfits most of it. Norms are with the nominal sigmas
+    (``norms``: those of the blocks already evaluated at ``values``, as :func:`_block_norms`).
     """
     n = bad = 0
+    known = norms or {}
     for blk in blocks:
         if isinstance(blk, GnssPositionBlock):
-            x = blk.norms(values)[:, 0]
+            x = (known["gnss_pos"] if "gnss_pos" in known else blk.norms(values))[:, 0]
             thr = gnss_sigma
         elif isinstance(blk, StationBlock):
-            x = blk.norms(values)[blk.active]
+            x = (known["stations"] if "stations" in known else blk.norms(values))[blk.active]
             thr = track_sigma
         else:
             continue
@@ -255,7 +264,7 @@ def run_pass(
                 reinits.append(f"{pb.t_nodes[lo]:.1f}-{pb.t_nodes[hi]:.1f} s: {step.reinit}")
         r = step.result
         iters += r.iterations
-        if po.second_stage and step.consistent and update(state, pb.rows, r.values, po, lo, hi):
+        if po.second_stage and step.consistent and update(state, pb.rows, r.values, po, lo, hi, step.norms):
             graph, blocks = _factors(pb, chain, lo, hi, a, b, priors, state)
             r2 = optimize(graph, r.values, po.lm, None, blocks, last_keys=[e.key for e in pb.extra], cache=damping)
             iters += r2.iterations
@@ -389,12 +398,38 @@ def _factors(
     return graph, blocks
 
 
+_BLOCK_NAMES = ((GnssPositionBlock, "gnss_pos"), (GnssVelocityBlock, "gnss_vel"), (StationBlock, "stations"))
+"""The window's model blocks the checks evaluate, and the name of their rows in the flight's rows."""
+
+
+def _block_norms(blocks: list[Any], values: gtsam.Values) -> dict[str, FloatArray]:
+    """Nominal whitened group norms at ``values`` of the window's GNSS and station blocks, by name.
+
+    Called on an optimizer's result before the blocks' ``forget``: their kept evaluation there
+    gives the norms without a model call (``ModelBlock.norms``).
+    """
+    out: dict[str, FloatArray] = {}
+    for blk in blocks:
+        for kind, name in _BLOCK_NAMES:
+            if isinstance(blk, kind):
+                out[name] = blk.norms(values)
+    return out
+
+
 def _check(pb: Problem, blocks: list[Any], r: LmResult, opts: WindowOptions) -> _Step:
     if r.status in (LmStatus.NOT_FINITE, LmStatus.INDETERMINATE) or not math.isfinite(r.final_error):
+        _forget(blocks)
         return _Step(r, False, 1.0)
     po = opts.problem
-    n, frac = window_consistency(blocks, r.values, po.gnss_outlier_sigma, po.track_outlier_sigma)
-    return _Step(r, n < opts.min_check_rows or frac <= opts.max_bad_fraction, frac)
+    norms = _block_norms(blocks, r.values)
+    _forget(blocks)
+    n, frac = window_consistency(blocks, r.values, po.gnss_outlier_sigma, po.track_outlier_sigma, norms)
+    return _Step(r, n < opts.min_check_rows or frac <= opts.max_bad_fraction, frac, norms=norms)
+
+
+def _forget(blocks: list[Any]) -> None:
+    for b in blocks:
+        getattr(b, "forget", lambda: None)()
 
 
 def _solve_window(
@@ -419,9 +454,10 @@ def _solve_window(
         # the batch smoother, it is given more runs while it is still descending at its limit.
         # A first window with more to come is not: the next windows go on converging it (a
         # 120 s paper flight's backward pass: 80 more iterations, the same output)
-        res = optimize_descending(graph, values, lm, blocks, last_keys=last, cache=damping)
+        res = optimize_descending(graph, values, lm, blocks, last_keys=last, forget=False, cache=damping)
         return _check(pb, blocks, res, opts)
-    return _check(pb, blocks, optimize(graph, values, lm, None, blocks, last_keys=last, cache=damping), opts)
+    res = optimize(graph, values, lm, None, blocks, last_keys=last, forget=False, cache=damping)
+    return _check(pb, blocks, res, opts)  # (the blocks' evaluation kept at the result gives the checks' norms)
 
 
 def _recover(

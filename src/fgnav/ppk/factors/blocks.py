@@ -235,7 +235,14 @@ class ModelBlock:
         return np.column_stack([np.linalg.norm(r[:, g], axis=1) for g in self.groups])
 
     def norms(self, values: gtsam.Values) -> FloatArray:
-        """(M, G) whitened group norms with the nominal sigma (no down-weighting, non-robust)."""
+        """(M, G) whitened group norms with the nominal sigma (no down-weighting, non-robust).
+
+        From the evaluation :meth:`error_keep` kept when it was at the very same ``values`` (an
+        optimizer's result, checked before the blocks' ``forget``): the same numbers, no model call.
+        """
+        kept = self.__dict__.get("_kept")
+        if kept is not None and kept[0] is values:
+            return self.group_norms(self.residual(kept[2].z) / self.sigma)
         r, *_ = self._whitened(values, nominal=True)
         return self.group_norms(r)
 

@@ -17,7 +17,7 @@ flips, or when a down-weighting factor moves by more than half, so that windows 
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -79,21 +79,35 @@ def _scale_decision(e: np.ndarray, thr: float, current: np.ndarray) -> tuple[np.
     return out, bool(change.any())
 
 
-def update(state: RobustState, rows: AidingRows, values: gtsam.Values, opts: ProblemOptions, lo: int, hi: int) -> bool:
-    """Re-decide the rows on nodes ``lo..hi`` at ``values``; return whether any decision changed."""
+def update(
+    state: RobustState,
+    rows: AidingRows,
+    values: gtsam.Values,
+    opts: ProblemOptions,
+    lo: int,
+    hi: int,
+    norms: Mapping[str, np.ndarray] | None = None,
+) -> bool:
+    """Re-decide the rows on nodes ``lo..hi`` at ``values``; return whether any decision changed.
+
+    ``norms``: the nominal whitened group norms at ``values`` of the rows on ``lo..hi`` already
+    evaluated (``ModelBlock.norms`` of ``rows.select(lo, hi, ...)``'s blocks), by the name of their
+    block in ``rows`` (``gnss_pos``, ``gnss_vel``, ``stations``); the others are evaluated here.
+    """
     thr_g = opts.gnss_outlier_sigma * np.sqrt(3.0)
     changed = False
-    for block, nodes, attr in (
-        (rows.gnss_pos, rows.node_gnss, "gnss_scale"),
-        (rows.gnss_vel, rows.node_vel, "vel_scale"),
+    known = norms or {}
+    for block, nodes, attr, name in (
+        (rows.gnss_pos, rows.node_gnss, "gnss_scale", "gnss_pos"),
+        (rows.gnss_vel, rows.node_vel, "vel_scale", "gnss_vel"),
     ):
         if block is None:
             continue
         m = rows.rows_on(nodes, lo, hi)
         if not len(m):
             continue
-        sub = block.take(m)
-        e = sub.norms(values)[:, 0]
+        e = (known[name] if name in known else block.take(m).norms(values))[:, 0]
+        assert len(e) == len(m)
         cur = getattr(state, attr)
         new, ch = _scale_decision(e, thr_g, cur[m])
         cur[m] = new
@@ -101,7 +115,8 @@ def update(state: RobustState, rows: AidingRows, values: gtsam.Values, opts: Pro
     if rows.stations is not None:
         m = rows.rows_on(rows.node_st, lo, hi)
         if len(m):
-            x = rows.stations.take(m).norms(values)
+            x = known["stations"] if "stations" in known else rows.stations.take(m).norms(values)
+            assert len(x) == len(m)
             r_on = x[:, 0] <= opts.track_outlier_sigma
             a_on = x[:, 1] <= opts.track_outlier_sigma * np.sqrt(2.0)
             if np.any(r_on != state.range_on[m]) or np.any(a_on != state.angle_on[m]):
