@@ -90,6 +90,15 @@ def test_damping_cache_and_kept_norms_change_no_number(rng: np.random.Generator)
     np.testing.assert_array_equal(b.norms(cached.values), block().norms(cached.values))
     cache.keep_only([X(i) for i in range(6)])  # the keys left: their priors are dropped
     assert all(set(k) <= {X(i) for i in range(6)} for k in cache.factors)
+    # a block of some of the rows takes the kept evaluation, cut: the same factors as its own
+    rows = np.array([2, 3, 7])
+    sub, fresh = b.take(rows), b.take(rows)
+    assert not b.hand_kept(b.take(rows, scale=np.full(3, 2.0)), rows, cached.values)  # other flags: refused
+    assert b.hand_kept(sub, rows, cached.values) and sub.holds(cached.values)
+    for f, g in zip(sub.linearize(cached.values), fresh.linearize(cached.values), strict=True):
+        assert f.keys() == g.keys()
+        for x, y in zip(f.jacobian(), g.jacobian(), strict=True):
+            np.testing.assert_array_equal(x, y)
 
 
 def test_lm_status_reports_what_happened(rng: np.random.Generator) -> None:

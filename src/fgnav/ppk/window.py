@@ -164,6 +164,9 @@ class _Step:
     norms: dict[str, FloatArray] = field(default_factory=dict)
     """Nominal whitened group norms at ``result.values`` of the window's GNSS and station rows, by
     the name of their block in the flight's rows (:func:`fgnav.ppk.problem.update` takes them)."""
+    blocks: list[Any] = field(default_factory=list)
+    """The window's blocks, holding their evaluation at ``result.values`` where the optimizer kept
+    one (the marginalization's linearization there takes it, :func:`_hand_over`)."""
 
 
 def window_consistency(
@@ -263,14 +266,20 @@ def run_pass(
             if step.reinit:
                 reinits.append(f"{pb.t_nodes[lo]:.1f}-{pb.t_nodes[hi]:.1f} s: {step.reinit}")
         r = step.result
+        evaluated = step.blocks  # the blocks holding their evaluation at r.values (for the sweep)
         iters += r.iterations
         if po.second_stage and step.consistent and update(state, pb.rows, r.values, po, lo, hi, step.norms):
             graph, blocks = _factors(pb, chain, lo, hi, a, b, priors, state)
-            r2 = optimize(graph, r.values, po.lm, None, blocks, last_keys=[e.key for e in pb.extra], cache=damping)
+            last = [e.key for e in pb.extra]
+            r2 = optimize(graph, r.values, po.lm, None, blocks, last_keys=last, forget=False, cache=damping)
             iters += r2.iterations
             stage2 += 1
+            _forget(evaluated)
             if r2.status not in (LmStatus.NOT_FINITE, LmStatus.INDETERMINATE):
-                r = r2
+                r, evaluated = r2, blocks
+            else:
+                _forget(blocks)
+                evaluated = []
         values = r.values
         if not r.converged:
             not_converged[r.status.value] = not_converged.get(r.status.value, 0) + 1
@@ -284,15 +293,16 @@ def run_pass(
         rec.record_lagged(values, leaving, pb.qc_counts(leaving, state), step.consistent, chain.keys_at)
         if n_out:
             rec.gnss_nis[int(leaving.min()) : int(leaving.max()) + 1] = _gnss_nis(
-                pb, values, int(leaving.min()), int(leaving.max())
+                pb, values, int(leaving.min()), int(leaving.max()), evaluated, (lo, hi)
             )
         rec.seen[leaving] = pb.t_nodes[new[-1]]
         t2 = time.perf_counter()
         t_cov += t2 - t1
         if n_out:
             nxt = int(order[a + n_out]) if a + n_out < K else None
-            priors = _sweep(pb, chain, pos, values, priors, state, leaving, nxt, backward, rec)
+            priors = _sweep(pb, chain, pos, values, priors, state, leaving, nxt, backward, rec, evaluated, (lo, hi))
             a += n_out
+        _forget(evaluated)  # (``values`` is modified from here on)
         t_marg += time.perf_counter() - t2
         n_steps += 1
         bar.advance()
@@ -422,9 +432,9 @@ def _check(pb: Problem, blocks: list[Any], r: LmResult, opts: WindowOptions) -> 
         return _Step(r, False, 1.0)
     po = opts.problem
     norms = _block_norms(blocks, r.values)
-    _forget(blocks)
     n, frac = window_consistency(blocks, r.values, po.gnss_outlier_sigma, po.track_outlier_sigma, norms)
-    return _Step(r, n < opts.min_check_rows or frac <= opts.max_bad_fraction, frac, norms=norms)
+    ok = n < opts.min_check_rows or frac <= opts.max_bad_fraction
+    return _Step(r, ok, frac, norms=norms, blocks=blocks)
 
 
 def _forget(blocks: list[Any]) -> None:
@@ -557,8 +567,19 @@ def _restart_priors(pb: Problem, chain: _Chain, values: gtsam.Values, first: int
     return make
 
 
-def _gnss_nis(pb: Problem, values: gtsam.Values, lo: int, hi: int) -> FloatArray:
-    """Per-node mean squared normalized GNSS position residual on nodes ``lo..hi`` (NaN without GNSS)."""
+def _gnss_nis(
+    pb: Problem,
+    values: gtsam.Values,
+    lo: int,
+    hi: int,
+    evaluated: Sequence[Any] = (),
+    window: tuple[int, int] = (0, -1),
+) -> FloatArray:
+    """Per-node mean squared normalized GNSS position residual on nodes ``lo..hi`` (NaN without GNSS).
+
+    ``evaluated``: the blocks of the window on nodes ``window`` (inclusive), whose evaluation kept
+    at ``values`` gives the norms without a model call.
+    """
     out = np.full(hi - lo + 1, np.nan)
     gp = pb.rows.gnss_pos
     if gp is None:
@@ -566,14 +587,51 @@ def _gnss_nis(pb: Problem, values: gtsam.Values, lo: int, hi: int) -> FloatArray
     m = pb.rows.rows_on(pb.rows.node_gnss, lo, hi)
     if not len(m):
         return out
-    blk = gp.take(m)
-    r2 = blk.norms(values)[:, 0] ** 2 / 3.0
+    x: FloatArray | None = None
+    for w in evaluated:
+        if isinstance(w, GnssPositionBlock) and w.holds(values):
+            at = _positions(pb.rows.rows_on(pb.rows.node_gnss, *window), m)
+            if at is not None:
+                x = w.norms(values)[at, 0]
+    if x is None:
+        x = gp.take(m).norms(values)[:, 0]
+    r2 = x**2 / 3.0
     nodes = pb.rows.node_gnss[m] - lo
     s = np.bincount(nodes, r2, minlength=len(out))
     c = np.bincount(nodes, minlength=len(out))
     with np.errstate(invalid="ignore", divide="ignore"):
         out = np.where(c > 0, s / np.maximum(c, 1), np.nan)
     return out
+
+
+def _positions(outer: np.ndarray, inner: np.ndarray) -> np.ndarray | None:
+    """Indices into ``outer`` (ascending row indices) of the rows ``inner``, or None if one is missing."""
+    at = np.searchsorted(outer, inner)
+    if len(inner) and (at.max() >= len(outer) or not np.array_equal(outer[at], inner)):
+        return None
+    return at
+
+
+def _hand_over(pb: Problem, evaluated: Sequence[Any], blk: Any, window: tuple[int, int], lo: int, hi: int) -> Any:
+    """``blk`` (the rows on nodes ``lo..hi``), given the evaluation a window block holds of its rows.
+
+    ``evaluated``: the blocks of the window on nodes ``window`` (inclusive), each with the rows
+    :meth:`~fgnav.ppk.problem.rows.AidingRows.select` gave it.
+    """
+    r = pb.rows
+    for block, nodes in (
+        (r.gnss_pos, r.node_gnss),
+        (r.gnss_vel, r.node_vel),
+        (r.stations, r.node_st),
+        (r.nhc, r.node_nhc),
+    ):
+        if block is None or type(blk) is not type(block):
+            continue
+        for w in evaluated:
+            if type(w) is type(blk):
+                at = _positions(r.rows_on(nodes, *window), r.rows_on(nodes, lo, hi))
+                return (w, at) if at is not None else None
+    return None
 
 
 def _node_of_factor(f: gtsam.GaussianFactor) -> int:
@@ -594,8 +652,13 @@ def _sweep(
     nxt: int | None,
     backward: bool,
     rec: _Recorder,
+    evaluated: Sequence[Any] = (),
+    window: tuple[int, int] = (0, -1),
 ) -> list[gtsam.NonlinearFactor]:
     """Marginalize the leaving keyframes one at a time, recording their causal estimates.
+
+    ``evaluated``: the blocks of the window on nodes ``window`` (inclusive); the leaving rows' linearization at
+    ``values`` takes the evaluation they kept there (the same numbers, no model call).
 
     Returns the prior on what stays (the first kept keyframe and the G states still waiting for
     their chain step), as linear-container factors; empty at the end of the flight.
@@ -613,6 +676,9 @@ def _sweep(
             steps[j].append(gtsam.PriorFactorVector(V(j), np.zeros(3), pb.zupt_noise).linearize(values))
     m_lo, m_hi = int(leaving.min()), int(leaving.max())
     for blk in pb.rows.select(m_lo, m_hi, state):
+        src = _hand_over(pb, evaluated, blk, window, m_lo, m_hi)
+        if src is not None:
+            src[0].hand_kept(blk, src[1], values)
         for jf in blk.linearize(values):
             steps[_node_of_factor(jf)].append(jf)
     p_lo, p_hi = int(pos[leaving[0]]), int(pos[leaving[-1]])

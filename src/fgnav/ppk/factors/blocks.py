@@ -279,6 +279,33 @@ class ModelBlock:
         """Drop the evaluation kept by :meth:`error_keep`."""
         self.__dict__.pop("_kept", None)
 
+    def holds(self, values: gtsam.Values) -> bool:
+        """Whether the evaluation kept by :meth:`error_keep` is at ``values`` (this very object)."""
+        kept = self.__dict__.get("_kept")
+        return kept is not None and kept[0] is values
+
+    def hand_kept(self, sub: ModelBlock, rows: np.ndarray, values: gtsam.Values) -> bool:
+        """Give ``sub`` the evaluation kept at ``values``, cut to ``rows`` (indices into this block).
+
+        ``sub`` must hold exactly those rows with the same flags (``take(rows)`` with this block's
+        ``scale`` and ``active``; checked): its next :meth:`linearize` or :meth:`norms` at ``values``
+        then makes no model call. The models are evaluated row by row, so the cut is the evaluation
+        of ``sub`` itself. Returns whether there was an evaluation to give.
+        """
+        if not self.holds(values) or type(sub) is not type(self):
+            return False
+        same = (
+            np.array_equal(sub.x_keys, self.x_keys[rows])
+            and np.array_equal(sub.scale, self.scale[rows])
+            and np.array_equal(sub.active, self.active[rows])
+        )
+        if not same:
+            return False
+        _, r, lin, x, extra, w = self.__dict__["_kept"]
+        cut = [ExtraColumns(e.keys[rows], e.J[rows]) for e in extra]
+        sub.__dict__["_kept"] = (values, r[rows], Linearized(z=lin.z[rows], H=lin.H[rows]), x[rows], cut, w[rows])
+        return True
+
     def linearize(self, values: gtsam.Values) -> list[gtsam.GaussianFactor]:
         """One whitened, reweighted ``JacobianFactor`` per node (a ``HessianFactor`` on more than three keys)."""
         kept = self.__dict__.pop("_kept", None)
