@@ -88,8 +88,10 @@ def test_damping_cache_and_kept_norms_change_no_number(rng: np.random.Generator)
     # the norms at the result come from the evaluation the optimizer kept there: the same numbers
     assert b.__dict__["_kept"][0] is cached.values
     np.testing.assert_array_equal(b.norms(cached.values), block().norms(cached.values))
-    cache.keep_only([X(i) for i in range(6)])  # the keys left: their priors are dropped
-    assert all(set(k) <= {X(i) for i in range(6)} for k in cache.factors)
+    cache.keep_only([X(i) for i in range(6)])  # pruned only when it holds more than twice the keys
+    assert len(cache.factors) == 12
+    cache.keep_only([X(0), X(1)])  # the keys left: their priors are dropped
+    assert set(cache.factors) == {(X(0),), (X(1),)}
     # a block of some of the rows takes the kept evaluation, cut: the same factors as its own
     rows = np.array([2, 3, 7])
     sub, fresh = b.take(rows), b.take(rows)

@@ -132,14 +132,17 @@ class LmResult:
 
 def _node_groups(keys: list[int], dim_of: dict[int, int]) -> tuple[list[tuple[int, int, int]], list[int]]:
     """Keyframes whose pose ``x``, velocity ``v`` and bias ``b`` (6, 3, 6) are all variables, and the other keys."""
-    k = np.array(keys, np.uint64)
-    ch = (k >> np.uint64(56)).astype(np.int64)
-    idx = k & np.uint64((1 << 56) - 1)
-    by = {c: dict(zip(idx[ch == ord(c)].tolist(), k[ch == ord(c)].tolist(), strict=True)) for c in "xvb"}
+    by: dict[int, dict[int, int]] = {ord("x"): {}, ord("v"): {}, ord("b"): {}}
+    index = (1 << 56) - 1
+    for k in keys:  # (a loop over the keys: numpy's per-call overhead is more for a window's few hundred)
+        of = by.get(k >> 56)
+        if of is not None:
+            of[k & index] = k
     nodes = []
     grouped: set[int] = set()
-    for i, kx in by["x"].items():
-        kv, kb = by["v"].get(i), by["b"].get(i)
+    by_v, by_b = by[ord("v")], by[ord("b")]
+    for i, kx in by[ord("x")].items():
+        kv, kb = by_v.get(i), by_b.get(i)
         if kv is None or kb is None or (dim_of[kx], dim_of[kv], dim_of[kb]) != (6, 3, 6):
             continue
         nodes.append((kx, kv, kb))
@@ -182,7 +185,9 @@ class DampingCache:
         """Tangent dimension of each variable seen."""
 
     def keep_only(self, keys: Sequence[int]) -> None:
-        """Forget the variables not in ``keys``."""
+        """Forget the variables not in ``keys`` (when the cache holds twice as many: the cost is spread)."""
+        if len(self.dims) <= 2 * len(keys):
+            return
         want = set(keys)
         for t in [t for t in self.factors if not want.issuperset(t)]:
             del self.factors[t]
