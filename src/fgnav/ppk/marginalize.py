@@ -20,6 +20,7 @@ with Python factors it is two orders of magnitude slower (see :mod:`fgnav.ppk.lm
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
+from collections.abc import Set as AbstractSet
 
 import gtsam
 import numpy as np
@@ -109,13 +110,18 @@ def dense_marginal(
     return delta[0], cov[0], info[0]
 
 
-def dense_hessian(gfg: gtsam.GaussianFactorGraph, keys: Sequence[int]) -> tuple[FloatArray, FloatArray]:
-    """Information matrix and vector of a small linear graph, ``keys`` first, then its other variables."""
+def dense_hessian(
+    gfg: gtsam.GaussianFactorGraph, keys: Sequence[int], present: AbstractSet[int] | None = None
+) -> tuple[FloatArray, FloatArray]:
+    """Information matrix and vector of a small linear graph, ``keys`` first, then its other variables.
+
+    ``present``: the graph's keys when the caller has them (``set(gfg.keyVector())``).
+    """
     ordering = gtsam.Ordering()
     want = [int(k) for k in keys]
     for k in want:
         ordering.push_back(k)
-    others = sorted(set(gfg.keyVector()) - set(want))
+    others = sorted((set(gfg.keyVector()) if present is None else present) - set(want))
     for k in others:
         ordering.push_back(k)
     H, eta = gfg.hessian(ordering)

@@ -799,6 +799,8 @@ class _Recorder:
         # fixed-lag GNSS error state of each keyframe's own GNSS epoch (the QC of fgnav.ppk.gnss_error)
         self.g_lagged = None if self.g_sigma is None else np.full((K, 3), np.nan)
         self.pending: list[_Pending] = []
+        self._at: tuple[int, gtsam.Values, tuple[int, int, int], gtsam.Pose3, FloatArray, FloatArray] | None = None
+        """The last keyframe read by :meth:`record_causal`: index, values, keys, pose, velocity, bias."""
 
     def record_lagged(
         self,
@@ -863,23 +865,27 @@ class _Recorder:
         the density holds it (else its stationary prior stands in: independent, no information).
         """
         kind = "predicted" if predicted else "filtered"
-        keys = D.keys()
-        pose = values.atPose3(X(j))
-        v, bias = values.atVector(V(j)), values.atConstantBias(B(j)).vector()
-        if not all(keys.count(k) for k in (X(j), V(j), B(j))):
+        keys = set(D.keyVector())
+        at = self._at
+        if at is None or at[0] != j or at[1] is not values:  # (read once for both estimates of a keyframe)
+            kx, kv, kb = X(j), V(j), B(j)
+            pose = values.atPose3(kx)
+            at = self._at = (j, values, (kx, kv, kb), pose, values.atVector(kv), values.atConstantBias(kb).vector())
+        _, _, own, pose, v, bias = at
+        if not all(k in keys for k in own):
             A = self.arrays[kind]
             A["R"][j], A["p"][j] = pose.rotation().matrix(), pose.translation()
             A["v"][j], A["bias"][j] = v, bias
             A["cov"][j] = np.diag(np.full(STATE_DIM, np.inf))
             A["info"][j] = 0.0
             return
-        joint = kind in self.shared and bool(self.m) and all(keys.count(k) for k in self.extra_keys)
-        ks = [X(j), V(j), B(j)] + (self.extra_keys if joint else [])
+        joint = kind in self.shared and bool(self.m) and all(k in keys for k in self.extra_keys)
+        ks = [*own, *(self.extra_keys if joint else [])]
         with_g = joint and self.g_sigma is not None
-        held = with_g and g_key is not None and bool(keys.count(g_key))
+        held = with_g and g_key is not None and g_key in keys
         if held and g_key is not None:
             ks.append(g_key)
-        H, eta = dense_hessian(D, ks)
+        H, eta = dense_hessian(D, ks, keys)
         c = None
         if joint:
             parts = [values.atVector(k) for k in ks[3:]]
@@ -890,6 +896,7 @@ class _Recorder:
 
     def flush(self) -> None:
         """Solve the causal estimates taken since the last flush, all at once (:func:`marginals_from_hessians`)."""
+        self._at = None
         if not self.pending:
             return
         pending, self.pending = self.pending, []
