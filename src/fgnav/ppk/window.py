@@ -934,19 +934,23 @@ class _Recorder:
             G = I_all[:, :STATE_DIM, STATE_DIM:] @ pinv_psd(I_all[:, STATE_DIM:, STATE_DIM:])
             I_nav = I_nav - G @ I_all[:, STATE_DIM:, :STATE_DIM]
             I_nav = 0.5 * (I_nav + np.swapaxes(I_nav, 1, 2))
-        for n, (kind, j, pose) in enumerate(zip(kinds, nodes, poses, strict=True)):
-            A = self.arrays[kind]
+        R_new, p_new = np.empty((len(poses), 3, 3)), np.empty((len(poses), 3))
+        for n, pose in enumerate(poses):
             new = pose.retract(delta[n, :6])
-            A["R"][j] = new.rotation().matrix()
-            A["p"][j] = new.translation()
-            A["v"][j] = vs[n] + delta[n, 6:9]
-            A["bias"][j] = biases[n] + delta[n, 9:15]
-            A["cov"][j], A["info"][j] = C_nav[n], I_nav[n]
+            R_new[n], p_new[n] = new.rotation().matrix(), new.translation()
+        v_new, b_new = np.array(vs) + delta[:, 6:9], np.array(biases) + delta[:, 9:15]
+        kind_of, node_of = np.array(kinds), np.array(nodes, int)
+        for kind in sorted(set(kinds)):  # each keyframe once per kind: stored by kind at once
+            n_k = np.flatnonzero(kind_of == kind)
+            j_k = node_of[n_k]
+            A = self.arrays[kind]
+            A["R"][j_k], A["p"][j_k], A["v"][j_k], A["bias"][j_k] = R_new[n_k], p_new[n_k], v_new[n_k], b_new[n_k]
+            A["cov"][j_k], A["info"][j_k] = C_nav[n_k], I_nav[n_k]
             if joint:
                 S = self.shared[kind]
-                S["value"][j] = cs[n] + delta[n, STATE_DIM:]
-                S["info"][j] = I_all[n]
-                S["recorded"][j] = True
+                S["value"][j_k] = np.array([cs[n] for n in n_k.tolist()]) + delta[n_k, STATE_DIM:]
+                S["info"][j_k] = I_all[n_k]
+                S["recorded"][j_k] = True
 
     def estimate(self, kind: str) -> PassEstimate:
         A = self.arrays[kind]
