@@ -296,6 +296,8 @@ def optimize(
         accepted = False
         promised = 0.0
         indeterminate = 0
+        at_zero: float | None = None  # the undamped model's cost at the linearization point (once per gfg)
+        first_delta: gtsam.VectorValues | None = None  # the step the promise was computed for
         while lam <= p.lambda_max:
             # the same factors (shared, never modified by the elimination), not copies: clone() copied
             # every factor at every damping (9.5 ms for 3000 15-column factors)
@@ -313,7 +315,10 @@ def optimize(
                 continue
             if promised == 0.0:
                 # decrease the undamped linear model predicts for the first (least damped) step
-                promised = float(gfg.error(zero) - gfg.error(delta))
+                if at_zero is None:
+                    at_zero = gfg.error(zero)
+                promised = float(at_zero - gfg.error(delta))
+                first_delta = delta
             trial = current.retract(delta)
             new_err = total_error(graph, blocks, trial, keep=True)
             if np.isfinite(new_err) and new_err <= err:
@@ -337,7 +342,12 @@ def optimize(
         # a step the model predicts well lowers the damping (by 3 at most), a poor one raises it (by 2
         # at most). Dividing by 10 after every accepted step made it alternate between a rejected and an
         # accepted damping a decade apart and crawl: 30 iterations of 0.6-1 % each on the Husky bag
-        predicted = float(gfg.error(zero) - gfg.error(delta))
+        if delta is first_delta:  # the first step taken: its predicted decrease is the promise
+            predicted = promised
+        else:
+            if at_zero is None:
+                at_zero = gfg.error(zero)
+            predicted = float(at_zero - gfg.error(delta))
         rho = decrease / predicted if predicted > 0 else 1.0
         current, err = trial, new_err
         history.append(err)
