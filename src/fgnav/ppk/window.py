@@ -56,7 +56,13 @@ from fgnav.core.streams import FlightStreams
 from fgnav.errors import SolverError
 from fgnav.frames import rot_z
 from fgnav.io.flight import Flight
-from fgnav.ppk.factors.blocks import GaussMarkovRows, GnssPositionBlock, GnssVelocityBlock, StationBlock
+from fgnav.ppk.factors.blocks import (
+    GaussMarkovRows,
+    GnssPositionBlock,
+    GnssVelocityBlock,
+    StationBlock,
+    nav_states,
+)
 from fgnav.ppk.factors.noise import noise_model
 from fgnav.ppk.fusion import (
     STATE_DIM,
@@ -67,7 +73,7 @@ from fgnav.ppk.fusion import (
     fuse_passes,
     pass_trajectory,
 )
-from fgnav.ppk.keys import B, V, X, key_index
+from fgnav.ppk.keys import INDEX_MASK, B, V, X, v_keys, x_keys
 from fgnav.ppk.lm import DampingCache, LmParams, LmResult, LmStatus, linearize, optimize, optimize_descending
 from fgnav.ppk.marginalize import (
     dense_hessian,
@@ -86,6 +92,7 @@ from fgnav.rig import Rig
 logger = logging.getLogger(__name__)
 
 _X_CHR = ord("x")
+_INDEX_BITS = 56  # gtsam.Symbol: 8-bit character, 56-bit index (fgnav.ppk.keys)
 
 
 class _Chain:
@@ -636,8 +643,8 @@ def _hand_over(pb: Problem, evaluated: Sequence[Any], blk: Any, window: tuple[in
 
 def _node_of_factor(f: gtsam.GaussianFactor) -> int:
     for k in f.keys():
-        if gtsam.Symbol(k).chr() == _X_CHR:
-            return int(key_index(np.array([k]))[0])
+        if k >> _INDEX_BITS == _X_CHR:  # gtsam.Symbol's character (the pose key of a keyframe)
+            return int(k & INDEX_MASK)
     return -1
 
 
@@ -811,11 +818,10 @@ class _Recorder:
         g_keys_at: Callable[[int], list[int]] | None = None,
     ) -> None:
         L = self.arrays["lagged"]
-        for i in (int(x) for x in nodes):
-            pose = values.atPose3(X(i))
-            L["R"][i] = pose.rotation().matrix()
-            L["p"][i] = pose.translation()
-            L["v"][i] = values.atVector(V(i))
+        idx = np.asarray(nodes, int)
+        st = nav_states(values, x_keys(idx), v_keys(idx))  # (gtsam copies the poses out in one call)
+        L["R"][idx], L["p"][idx], L["v"][idx] = st.enu_R_body, st.enu_p, st.enu_v
+        for i in idx.tolist():
             L["bias"][i] = values.atConstantBias(B(i)).vector()
             if self.g_lagged is not None and g_keys_at is not None:
                 ks = g_keys_at(i)
