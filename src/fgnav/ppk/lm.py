@@ -132,14 +132,17 @@ class LmResult:
 
 def _node_groups(keys: list[int], dim_of: dict[int, int]) -> tuple[list[tuple[int, int, int]], list[int]]:
     """Keyframes whose pose ``x``, velocity ``v`` and bias ``b`` (6, 3, 6) are all variables, and the other keys."""
-    k = np.array(keys, np.uint64)
-    ch = (k >> np.uint64(56)).astype(np.int64)
-    idx = k & np.uint64((1 << 56) - 1)
-    by = {c: dict(zip(idx[ch == ord(c)].tolist(), k[ch == ord(c)].tolist(), strict=True)) for c in "xvb"}
+    by: dict[int, dict[int, int]] = {ord("x"): {}, ord("v"): {}, ord("b"): {}}
+    index = (1 << 56) - 1
+    for k in keys:  # (a loop over the keys: numpy's per-call overhead is more for a window's few hundred)
+        of = by.get(k >> 56)
+        if of is not None:
+            of[k & index] = k
     nodes = []
     grouped: set[int] = set()
-    for i, kx in by["x"].items():
-        kv, kb = by["v"].get(i), by["b"].get(i)
+    by_v, by_b = by[ord("v")], by[ord("b")]
+    for i, kx in by[ord("x")].items():
+        kv, kb = by_v.get(i), by_b.get(i)
         if kv is None or kb is None or (dim_of[kx], dim_of[kv], dim_of[kb]) != (6, 3, 6):
             continue
         nodes.append((kx, kv, kb))
@@ -164,6 +167,34 @@ def colamd_ordering(gfg: gtsam.GaussianFactorGraph, last: Sequence[int] = ()) ->
     return gtsam.Ordering.ColamdConstrainedLastGaussianFactorGraph(gfg, kv)
 
 
+class DampingCache:
+    """Damping priors kept across the optimizations of one sliding-window pass.
+
+    Consecutive windows share most of their variables and go through the same dampings (every
+    optimization starts at ``lambda_initial``): a variable's ``sqrt(lambda) I`` prior at a given
+    ``lambda`` is built once and shared by every damped system that needs it (gtsam's elimination
+    does not modify the factors it is given). Entries of variables that have left the optimized set
+    are dropped at the next optimization, so the cache holds about one window's variables.
+    """
+
+    def __init__(self) -> None:
+        self.factors: dict[tuple[int, ...], dict[float, gtsam.JacobianFactor]] = {}
+        """Per variable (a keyframe's pose, velocity and bias keys for their joint prior, else the
+        variable's key), the prior at each exact ``lambda``."""
+        self.dims: dict[int, int] = {}
+        """Tangent dimension of each variable seen."""
+
+    def keep_only(self, keys: Sequence[int]) -> None:
+        """Forget the variables not in ``keys`` (when the cache holds twice as many: the cost is spread)."""
+        if len(self.dims) <= 2 * len(keys):
+            return
+        want = set(keys)
+        for t in [t for t in self.factors if not want.issuperset(t)]:
+            del self.factors[t]
+        for k in [k for k in self.dims if k not in want]:
+            del self.dims[k]
+
+
 def _snap(lam: float) -> float:
     """``lam`` on a grid of quarter decades (each damping's priors are built once and cached)."""
     return float(10.0 ** (round(4.0 * math.log10(lam)) / 4.0))
@@ -178,6 +209,7 @@ def optimize(
     *,
     last_keys: Sequence[int] = (),
     forget: bool = True,
+    cache: DampingCache | None = None,
 ) -> LmResult:
     """Minimize the cost of ``graph`` and ``blocks`` from ``values``.
 
@@ -190,12 +222,24 @@ def optimize(
         last_keys: keys the default ordering eliminates last (:func:`colamd_ordering`).
         forget: drop the blocks' kept evaluation at the result (False: a linearization at
             ``result.values`` that follows reuses it; the caller then calls the blocks' ``forget``).
+        cache: damping priors shared with other optimizations over overlapping variables (a
+            sliding window's, :class:`DampingCache`); the same priors, built fewer times.
     """
     p = params or LmParams()
     t0 = time.perf_counter()
     keys = list(values.keys())
     zero = values.zeroVectors()
-    dim_of = {k: zero.at(k).shape[0] for k in keys}
+    if cache is None:
+        dim_of = {k: zero.at(k).shape[0] for k in keys}
+        store: dict[tuple[int, ...], dict[float, gtsam.JacobianFactor]] = {}
+    else:
+        cache.keep_only(keys)
+        known = cache.dims
+        for k in keys:
+            if k not in known:
+                known[k] = zero.at(k).shape[0]
+        dim_of = {k: known[k] for k in keys}
+        store = cache.factors
     current = gtsam.Values(values)
     # ``current`` and every trial are new objects, never modified: the blocks may keep their
     # evaluation at a trial for the linearization there when the step is accepted
@@ -221,17 +265,27 @@ def optimize(
     def damping(lam: float) -> gtsam.GaussianFactorGraph:
         # lambda moves on a grid of quarter decades: build each set of damping priors once; one factor per
         # keyframe (its pose, velocity and bias: the same quadratic as three, a third of the factors)
+        # (the priors themselves are kept per variable and exact lambda: in ``cache`` across optimizations)
         key = round(math.log10(lam), 6)
         if key not in damping_cache:
             s = math.sqrt(lam)
             scaled = {d: e * s for d, e in eyes.items()}
             ax, av, ab = (A * s for A in node_blocks)
             g = gtsam.GaussianFactorGraph()
-            for kx, kv, kb in nodes:
-                g.push_back(gtsam.JacobianFactor(kx, ax, kv, av, kb, ab, zeros[15], unit[15]))
+            for node in nodes:
+                at = store.setdefault(node, {})
+                f = at.get(lam)
+                if f is None:
+                    kx, kv, kb = node
+                    f = at[lam] = gtsam.JacobianFactor(kx, ax, kv, av, kb, ab, zeros[15], unit[15])
+                g.push_back(f)
             for k in singles:
-                d = dim_of[k]
-                g.push_back(gtsam.JacobianFactor(k, scaled[d], zeros[d], unit[d]))
+                at = store.setdefault((k,), {})
+                f = at.get(lam)
+                if f is None:
+                    d = dim_of[k]
+                    f = at[lam] = gtsam.JacobianFactor(k, scaled[d], zeros[d], unit[d])
+                g.push_back(f)
             damping_cache[key] = g
         return damping_cache[key]
 
@@ -242,6 +296,8 @@ def optimize(
         accepted = False
         promised = 0.0
         indeterminate = 0
+        at_zero: float | None = None  # the undamped model's cost at the linearization point (once per gfg)
+        first_delta: gtsam.VectorValues | None = None  # the step the promise was computed for
         while lam <= p.lambda_max:
             # the same factors (shared, never modified by the elimination), not copies: clone() copied
             # every factor at every damping (9.5 ms for 3000 15-column factors)
@@ -259,7 +315,10 @@ def optimize(
                 continue
             if promised == 0.0:
                 # decrease the undamped linear model predicts for the first (least damped) step
-                promised = float(gfg.error(zero) - gfg.error(delta))
+                if at_zero is None:
+                    at_zero = gfg.error(zero)
+                promised = float(at_zero - gfg.error(delta))
+                first_delta = delta
             trial = current.retract(delta)
             new_err = total_error(graph, blocks, trial, keep=True)
             if np.isfinite(new_err) and new_err <= err:
@@ -283,7 +342,12 @@ def optimize(
         # a step the model predicts well lowers the damping (by 3 at most), a poor one raises it (by 2
         # at most). Dividing by 10 after every accepted step made it alternate between a rejected and an
         # accepted damping a decade apart and crawl: 30 iterations of 0.6-1 % each on the Husky bag
-        predicted = float(gfg.error(zero) - gfg.error(delta))
+        if delta is first_delta:  # the first step taken: its predicted decrease is the promise
+            predicted = promised
+        else:
+            if at_zero is None:
+                at_zero = gfg.error(zero)
+            predicted = float(at_zero - gfg.error(delta))
         rho = decrease / predicted if predicted > 0 else 1.0
         current, err = trial, new_err
         history.append(err)
@@ -321,6 +385,7 @@ def optimize_descending(
     continuations: int = CONTINUATIONS,
     last_keys: Sequence[int] = (),
     forget: bool = True,
+    cache: DampingCache | None = None,
 ) -> LmResult:
     """:func:`optimize`, run ``continuations`` more times while it ends at its iteration limit.
 
@@ -328,11 +393,11 @@ def optimize_descending(
     than the limit while the cost still falls: the slowest crabbed in-air start needs 73. Judging a
     solution (a variance estimate, a robust reweighting) at such a point judges the optimizer.
     """
-    res = optimize(graph, values, params, None, blocks, last_keys=last_keys, forget=forget)
+    res = optimize(graph, values, params, None, blocks, last_keys=last_keys, forget=forget, cache=cache)
     for _ in range(continuations):
         if res.status is not LmStatus.MAX_ITERATIONS:
             break
-        more = optimize(graph, res.values, params, None, blocks, last_keys=last_keys, forget=forget)
+        more = optimize(graph, res.values, params, None, blocks, last_keys=last_keys, forget=forget, cache=cache)
         res = dataclasses.replace(
             more,
             iterations=res.iterations + more.iterations,

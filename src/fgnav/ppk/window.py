@@ -42,7 +42,7 @@ import multiprocessing as mp
 import pickle
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import gtsam
@@ -56,7 +56,13 @@ from fgnav.core.streams import FlightStreams
 from fgnav.errors import SolverError
 from fgnav.frames import rot_z
 from fgnav.io.flight import Flight
-from fgnav.ppk.factors.blocks import GaussMarkovRows, GnssPositionBlock, StationBlock
+from fgnav.ppk.factors.blocks import (
+    GaussMarkovRows,
+    GnssPositionBlock,
+    GnssVelocityBlock,
+    StationBlock,
+    nav_states,
+)
 from fgnav.ppk.factors.noise import noise_model
 from fgnav.ppk.fusion import (
     STATE_DIM,
@@ -67,8 +73,8 @@ from fgnav.ppk.fusion import (
     fuse_passes,
     pass_trajectory,
 )
-from fgnav.ppk.keys import B, V, X, key_index
-from fgnav.ppk.lm import LmParams, LmResult, LmStatus, linearize, optimize, optimize_descending
+from fgnav.ppk.keys import INDEX_MASK, B, V, X, v_keys, x_keys
+from fgnav.ppk.lm import DampingCache, LmParams, LmResult, LmStatus, linearize, optimize, optimize_descending
 from fgnav.ppk.marginalize import (
     dense_hessian,
     joint_marginal_covariance,
@@ -86,6 +92,7 @@ from fgnav.rig import Rig
 logger = logging.getLogger(__name__)
 
 _X_CHR = ord("x")
+_INDEX_BITS = 56  # gtsam.Symbol: 8-bit character, 56-bit index (fgnav.ppk.keys)
 
 
 class _Chain:
@@ -161,23 +168,35 @@ class _Step:
     consistent: bool
     fraction_bad: float
     reinit: str = ""
+    norms: dict[str, FloatArray] = field(default_factory=dict)
+    """Nominal whitened group norms at ``result.values`` of the window's GNSS and station rows, by
+    the name of their block in the flight's rows (:func:`fgnav.ppk.problem.update` takes them)."""
+    blocks: list[Any] = field(default_factory=list)
+    """The window's blocks, holding their evaluation at ``result.values`` where the optimizer kept
+    one (the marginalization's linearization there takes it, :func:`_hand_over`)."""
 
 
 def window_consistency(
-    blocks: list[Any], values: gtsam.Values, gnss_sigma: float, track_sigma: float
+    blocks: list[Any],
+    values: gtsam.Values,
+    gnss_sigma: float,
+    track_sigma: float,
+    norms: dict[str, FloatArray] | None = None,
 ) -> tuple[int, float]:
     """Rows checked and fraction of them beyond the outlier thresholds, at ``values``.
 
     A converged window fits its GNSS and station data up to a few outliers; one that has diverged
-    (a wrong attitude, a poor start) misfits most of it. Norms are with the nominal sigmas.
+    (a wrong attitude, a poor start) misfits most of it. Norms are with the nominal sigmas
+    (``norms``: those of the blocks already evaluated at ``values``, as :func:`_block_norms`).
     """
     n = bad = 0
+    known = norms or {}
     for blk in blocks:
         if isinstance(blk, GnssPositionBlock):
-            x = blk.norms(values)[:, 0]
+            x = (known["gnss_pos"] if "gnss_pos" in known else blk.norms(values))[:, 0]
             thr = gnss_sigma
         elif isinstance(blk, StationBlock):
-            x = blk.norms(values)[blk.active]
+            x = (known["stations"] if "stations" in known else blk.norms(values))[blk.active]
             thr = track_sigma
         else:
             continue
@@ -236,6 +255,7 @@ def run_pass(
     covariance_fallbacks = 0
     t_opt = t_marg = t_cov = 0.0
     bootstrap = replace(po.lm, max_iterations=max(po.lm.max_iterations, opts.bootstrap_iterations))
+    damping = DampingCache()  # consecutive windows share most variables and their damping priors
     bar = progress.task(f"{'backward' if backward else 'forward'} pass", total=-(-K // S), unit="windows")
     while b < K:
         new = order[b : min(b + S, K)]
@@ -244,20 +264,29 @@ def run_pass(
         win = order[a:b]
         lo, hi = int(win.min()), int(win.max())
         t0 = time.perf_counter()
-        step = _solve_window(pb, chain, opts, values, priors, state, lo, hi, a, b, bootstrap if a == 0 else po.lm)
+        lm = bootstrap if a == 0 else po.lm
+        step = _solve_window(pb, chain, opts, values, priors, state, lo, hi, a, b, lm, damping)
         if not step.consistent and opts.reinitialize:
-            step, priors = _recover(pb, chain, opts, values, priors, state, order, lo, hi, a, b, aided, bootstrap, step)
+            step, priors = _recover(
+                pb, chain, opts, values, priors, state, order, lo, hi, a, b, aided, bootstrap, step, damping
+            )
             if step.reinit:
                 reinits.append(f"{pb.t_nodes[lo]:.1f}-{pb.t_nodes[hi]:.1f} s: {step.reinit}")
         r = step.result
+        evaluated = step.blocks  # the blocks holding their evaluation at r.values (for the sweep)
         iters += r.iterations
-        if po.second_stage and step.consistent and update(state, pb.rows, r.values, po, lo, hi):
+        if po.second_stage and step.consistent and update(state, pb.rows, r.values, po, lo, hi, step.norms):
             graph, blocks = _factors(pb, chain, lo, hi, a, b, priors, state)
-            r2 = optimize(graph, r.values, po.lm, None, blocks, last_keys=[e.key for e in pb.extra])
+            last = [e.key for e in pb.extra]
+            r2 = optimize(graph, r.values, po.lm, None, blocks, last_keys=last, forget=False, cache=damping)
             iters += r2.iterations
             stage2 += 1
+            _forget(evaluated)
             if r2.status not in (LmStatus.NOT_FINITE, LmStatus.INDETERMINATE):
-                r = r2
+                r, evaluated = r2, blocks
+            else:
+                _forget(blocks)
+                evaluated = []
         values = r.values
         if not r.converged:
             not_converged[r.status.value] = not_converged.get(r.status.value, 0) + 1
@@ -265,21 +294,22 @@ def run_pass(
         t_opt += t1 - t0
         n_out = max(0, (b - a) - W) if b < K else b - a
         leaving = order[a : a + n_out]
-        graph, blocks = _factors(pb, chain, lo, hi, a, b, priors, state)
-        if lagged_covariance and n_out:
+        if lagged_covariance and n_out:  # the window's factors again only for its marginals
+            graph, blocks = _factors(pb, chain, lo, hi, a, b, priors, state)
             covariance_fallbacks += rec.lagged_covariance(graph, blocks, values, leaving)
         rec.record_lagged(values, leaving, pb.qc_counts(leaving, state), step.consistent, chain.keys_at)
         if n_out:
             rec.gnss_nis[int(leaving.min()) : int(leaving.max()) + 1] = _gnss_nis(
-                pb, values, int(leaving.min()), int(leaving.max())
+                pb, values, int(leaving.min()), int(leaving.max()), evaluated, (lo, hi)
             )
         rec.seen[leaving] = pb.t_nodes[new[-1]]
         t2 = time.perf_counter()
         t_cov += t2 - t1
         if n_out:
             nxt = int(order[a + n_out]) if a + n_out < K else None
-            priors = _sweep(pb, chain, pos, values, priors, state, leaving, nxt, backward, rec)
+            priors = _sweep(pb, chain, pos, values, priors, state, leaving, nxt, backward, rec, evaluated, (lo, hi))
             a += n_out
+        _forget(evaluated)  # (``values`` is modified from here on)
         t_marg += time.perf_counter() - t2
         n_steps += 1
         bar.advance()
@@ -385,12 +415,38 @@ def _factors(
     return graph, blocks
 
 
+_BLOCK_NAMES = ((GnssPositionBlock, "gnss_pos"), (GnssVelocityBlock, "gnss_vel"), (StationBlock, "stations"))
+"""The window's model blocks the checks evaluate, and the name of their rows in the flight's rows."""
+
+
+def _block_norms(blocks: list[Any], values: gtsam.Values) -> dict[str, FloatArray]:
+    """Nominal whitened group norms at ``values`` of the window's GNSS and station blocks, by name.
+
+    Called on an optimizer's result before the blocks' ``forget``: their kept evaluation there
+    gives the norms without a model call (``ModelBlock.norms``).
+    """
+    out: dict[str, FloatArray] = {}
+    for blk in blocks:
+        for kind, name in _BLOCK_NAMES:
+            if isinstance(blk, kind):
+                out[name] = blk.norms(values)
+    return out
+
+
 def _check(pb: Problem, blocks: list[Any], r: LmResult, opts: WindowOptions) -> _Step:
     if r.status in (LmStatus.NOT_FINITE, LmStatus.INDETERMINATE) or not math.isfinite(r.final_error):
+        _forget(blocks)
         return _Step(r, False, 1.0)
     po = opts.problem
-    n, frac = window_consistency(blocks, r.values, po.gnss_outlier_sigma, po.track_outlier_sigma)
-    return _Step(r, n < opts.min_check_rows or frac <= opts.max_bad_fraction, frac)
+    norms = _block_norms(blocks, r.values)
+    n, frac = window_consistency(blocks, r.values, po.gnss_outlier_sigma, po.track_outlier_sigma, norms)
+    ok = n < opts.min_check_rows or frac <= opts.max_bad_fraction
+    return _Step(r, ok, frac, norms=norms, blocks=blocks)
+
+
+def _forget(blocks: list[Any]) -> None:
+    for b in blocks:
+        getattr(b, "forget", lambda: None)()
 
 
 def _solve_window(
@@ -405,6 +461,7 @@ def _solve_window(
     a: int,
     b: int,
     lm: LmParams,
+    damping: DampingCache | None = None,
 ) -> _Step:
     graph, blocks = _factors(pb, chain, lo, hi, a, b, priors, state)
     last = [e.key for e in pb.extra]  # flight-wide states: eliminated last
@@ -414,8 +471,10 @@ def _solve_window(
         # the batch smoother, it is given more runs while it is still descending at its limit.
         # A first window with more to come is not: the next windows go on converging it (a
         # 120 s paper flight's backward pass: 80 more iterations, the same output)
-        return _check(pb, blocks, optimize_descending(graph, values, lm, blocks, last_keys=last), opts)
-    return _check(pb, blocks, optimize(graph, values, lm, None, blocks, last_keys=last), opts)
+        res = optimize_descending(graph, values, lm, blocks, last_keys=last, forget=False, cache=damping)
+        return _check(pb, blocks, res, opts)
+    res = optimize(graph, values, lm, None, blocks, last_keys=last, forget=False, cache=damping)
+    return _check(pb, blocks, res, opts)  # (the blocks' evaluation kept at the result gives the checks' norms)
 
 
 def _recover(
@@ -433,6 +492,7 @@ def _recover(
     aided: np.ndarray,
     lm: LmParams,
     failed: _Step,
+    damping: DampingCache | None = None,
 ) -> tuple[_Step, list[gtsam.NonlinearFactor]]:
     """Re-initialize a window that failed its consistency check.
 
@@ -451,7 +511,7 @@ def _recover(
         if aided[i]:
             v1.update(X(i), gtsam.Pose3(v1.atPose3(X(i)).rotation(), pb.P_init[i]))
             v1.update(V(i), pb.V_init[i])
-    s1 = _solve_window(pb, chain, opts, v1, priors, state, lo, hi, a, b, lm)
+    s1 = _solve_window(pb, chain, opts, v1, priors, state, lo, hi, a, b, lm, damping)
     if s1.consistent:
         s1.reinit = f"positions from the fixes (bad fraction {failed.fraction_bad:.2f} -> {s1.fraction_bad:.2f})"
         return s1, priors
@@ -469,7 +529,7 @@ def _recover(
             v2.update(X(i), gtsam.Pose3(gtsam.Rot3(R), p))
             v2.update(V(i), pb.V_init[i] if aided[i] else Rz @ v1.atVector(V(i)))
         pri = restart_priors(v2)
-        s2 = _solve_window(pb, chain, opts, v2, pri, state, lo, hi, a, b, lm)
+        s2 = _solve_window(pb, chain, opts, v2, pri, state, lo, hi, a, b, lm, damping)
         tried.append((s2, pri, yaw_deg))
         if s2.consistent:
             break
@@ -514,8 +574,19 @@ def _restart_priors(pb: Problem, chain: _Chain, values: gtsam.Values, first: int
     return make
 
 
-def _gnss_nis(pb: Problem, values: gtsam.Values, lo: int, hi: int) -> FloatArray:
-    """Per-node mean squared normalized GNSS position residual on nodes ``lo..hi`` (NaN without GNSS)."""
+def _gnss_nis(
+    pb: Problem,
+    values: gtsam.Values,
+    lo: int,
+    hi: int,
+    evaluated: Sequence[Any] = (),
+    window: tuple[int, int] = (0, -1),
+) -> FloatArray:
+    """Per-node mean squared normalized GNSS position residual on nodes ``lo..hi`` (NaN without GNSS).
+
+    ``evaluated``: the blocks of the window on nodes ``window`` (inclusive), whose evaluation kept
+    at ``values`` gives the norms without a model call.
+    """
     out = np.full(hi - lo + 1, np.nan)
     gp = pb.rows.gnss_pos
     if gp is None:
@@ -523,8 +594,15 @@ def _gnss_nis(pb: Problem, values: gtsam.Values, lo: int, hi: int) -> FloatArray
     m = pb.rows.rows_on(pb.rows.node_gnss, lo, hi)
     if not len(m):
         return out
-    blk = gp.take(m)
-    r2 = blk.norms(values)[:, 0] ** 2 / 3.0
+    x: FloatArray | None = None
+    for w in evaluated:
+        if isinstance(w, GnssPositionBlock) and w.holds(values):
+            at = _positions(pb.rows.rows_on(pb.rows.node_gnss, *window), m)
+            if at is not None:
+                x = w.norms(values)[at, 0]
+    if x is None:
+        x = gp.take(m).norms(values)[:, 0]
+    r2 = x**2 / 3.0
     nodes = pb.rows.node_gnss[m] - lo
     s = np.bincount(nodes, r2, minlength=len(out))
     c = np.bincount(nodes, minlength=len(out))
@@ -533,10 +611,40 @@ def _gnss_nis(pb: Problem, values: gtsam.Values, lo: int, hi: int) -> FloatArray
     return out
 
 
+def _positions(outer: np.ndarray, inner: np.ndarray) -> np.ndarray | None:
+    """Indices into ``outer`` (ascending row indices) of the rows ``inner``, or None if one is missing."""
+    at = np.searchsorted(outer, inner)
+    if len(inner) and (at.max() >= len(outer) or not np.array_equal(outer[at], inner)):
+        return None
+    return at
+
+
+def _hand_over(pb: Problem, evaluated: Sequence[Any], blk: Any, window: tuple[int, int], lo: int, hi: int) -> Any:
+    """``blk`` (the rows on nodes ``lo..hi``), given the evaluation a window block holds of its rows.
+
+    ``evaluated``: the blocks of the window on nodes ``window`` (inclusive), each with the rows
+    :meth:`~fgnav.ppk.problem.rows.AidingRows.select` gave it.
+    """
+    r = pb.rows
+    for block, nodes in (
+        (r.gnss_pos, r.node_gnss),
+        (r.gnss_vel, r.node_vel),
+        (r.stations, r.node_st),
+        (r.nhc, r.node_nhc),
+    ):
+        if block is None or type(blk) is not type(block):
+            continue
+        for w in evaluated:
+            if type(w) is type(blk):
+                at = _positions(r.rows_on(nodes, *window), r.rows_on(nodes, lo, hi))
+                return (w, at) if at is not None else None
+    return None
+
+
 def _node_of_factor(f: gtsam.GaussianFactor) -> int:
     for k in f.keys():
-        if gtsam.Symbol(k).chr() == _X_CHR:
-            return int(key_index(np.array([k]))[0])
+        if k >> _INDEX_BITS == _X_CHR:  # gtsam.Symbol's character (the pose key of a keyframe)
+            return int(k & INDEX_MASK)
     return -1
 
 
@@ -551,8 +659,13 @@ def _sweep(
     nxt: int | None,
     backward: bool,
     rec: _Recorder,
+    evaluated: Sequence[Any] = (),
+    window: tuple[int, int] = (0, -1),
 ) -> list[gtsam.NonlinearFactor]:
     """Marginalize the leaving keyframes one at a time, recording their causal estimates.
+
+    ``evaluated``: the blocks of the window on nodes ``window`` (inclusive); the leaving rows' linearization at
+    ``values`` takes the evaluation they kept there (the same numbers, no model call).
 
     Returns the prior on what stays (the first kept keyframe and the G states still waiting for
     their chain step), as linear-container factors; empty at the end of the flight.
@@ -570,6 +683,9 @@ def _sweep(
             steps[j].append(gtsam.PriorFactorVector(V(j), np.zeros(3), pb.zupt_noise).linearize(values))
     m_lo, m_hi = int(leaving.min()), int(leaving.max())
     for blk in pb.rows.select(m_lo, m_hi, state):
+        src = _hand_over(pb, evaluated, blk, window, m_lo, m_hi)
+        if src is not None:
+            src[0].hand_kept(blk, src[1], values)
         for jf in blk.linearize(values):
             steps[_node_of_factor(jf)].append(jf)
     p_lo, p_hi = int(pos[leaving[0]]), int(pos[leaving[-1]])
@@ -690,6 +806,8 @@ class _Recorder:
         # fixed-lag GNSS error state of each keyframe's own GNSS epoch (the QC of fgnav.ppk.gnss_error)
         self.g_lagged = None if self.g_sigma is None else np.full((K, 3), np.nan)
         self.pending: list[_Pending] = []
+        self._at: tuple[int, gtsam.Values, tuple[int, int, int], gtsam.Pose3, FloatArray, FloatArray] | None = None
+        """The last keyframe read by :meth:`record_causal`: index, values, keys, pose, velocity, bias."""
 
     def record_lagged(
         self,
@@ -700,11 +818,10 @@ class _Recorder:
         g_keys_at: Callable[[int], list[int]] | None = None,
     ) -> None:
         L = self.arrays["lagged"]
-        for i in (int(x) for x in nodes):
-            pose = values.atPose3(X(i))
-            L["R"][i] = pose.rotation().matrix()
-            L["p"][i] = pose.translation()
-            L["v"][i] = values.atVector(V(i))
+        idx = np.asarray(nodes, int)
+        st = nav_states(values, x_keys(idx), v_keys(idx))  # (gtsam copies the poses out in one call)
+        L["R"][idx], L["p"][idx], L["v"][idx] = st.enu_R_body, st.enu_p, st.enu_v
+        for i in idx.tolist():
             L["bias"][i] = values.atConstantBias(B(i)).vector()
             if self.g_lagged is not None and g_keys_at is not None:
                 ks = g_keys_at(i)
@@ -754,23 +871,27 @@ class _Recorder:
         the density holds it (else its stationary prior stands in: independent, no information).
         """
         kind = "predicted" if predicted else "filtered"
-        keys = D.keys()
-        pose = values.atPose3(X(j))
-        v, bias = values.atVector(V(j)), values.atConstantBias(B(j)).vector()
-        if not all(keys.count(k) for k in (X(j), V(j), B(j))):
+        keys = set(D.keyVector())
+        at = self._at
+        if at is None or at[0] != j or at[1] is not values:  # (read once for both estimates of a keyframe)
+            kx, kv, kb = X(j), V(j), B(j)
+            pose = values.atPose3(kx)
+            at = self._at = (j, values, (kx, kv, kb), pose, values.atVector(kv), values.atConstantBias(kb).vector())
+        _, _, own, pose, v, bias = at
+        if not all(k in keys for k in own):
             A = self.arrays[kind]
             A["R"][j], A["p"][j] = pose.rotation().matrix(), pose.translation()
             A["v"][j], A["bias"][j] = v, bias
             A["cov"][j] = np.diag(np.full(STATE_DIM, np.inf))
             A["info"][j] = 0.0
             return
-        joint = kind in self.shared and bool(self.m) and all(keys.count(k) for k in self.extra_keys)
-        ks = [X(j), V(j), B(j)] + (self.extra_keys if joint else [])
+        joint = kind in self.shared and bool(self.m) and all(k in keys for k in self.extra_keys)
+        ks = [*own, *(self.extra_keys if joint else [])]
         with_g = joint and self.g_sigma is not None
-        held = with_g and g_key is not None and bool(keys.count(g_key))
+        held = with_g and g_key is not None and g_key in keys
         if held and g_key is not None:
             ks.append(g_key)
-        H, eta = dense_hessian(D, ks)
+        H, eta = dense_hessian(D, ks, keys)
         c = None
         if joint:
             parts = [values.atVector(k) for k in ks[3:]]
@@ -781,6 +902,7 @@ class _Recorder:
 
     def flush(self) -> None:
         """Solve the causal estimates taken since the last flush, all at once (:func:`marginals_from_hessians`)."""
+        self._at = None
         if not self.pending:
             return
         pending, self.pending = self.pending, []
@@ -818,19 +940,23 @@ class _Recorder:
             G = I_all[:, :STATE_DIM, STATE_DIM:] @ pinv_psd(I_all[:, STATE_DIM:, STATE_DIM:])
             I_nav = I_nav - G @ I_all[:, STATE_DIM:, :STATE_DIM]
             I_nav = 0.5 * (I_nav + np.swapaxes(I_nav, 1, 2))
-        for n, (kind, j, pose) in enumerate(zip(kinds, nodes, poses, strict=True)):
-            A = self.arrays[kind]
+        R_new, p_new = np.empty((len(poses), 3, 3)), np.empty((len(poses), 3))
+        for n, pose in enumerate(poses):
             new = pose.retract(delta[n, :6])
-            A["R"][j] = new.rotation().matrix()
-            A["p"][j] = new.translation()
-            A["v"][j] = vs[n] + delta[n, 6:9]
-            A["bias"][j] = biases[n] + delta[n, 9:15]
-            A["cov"][j], A["info"][j] = C_nav[n], I_nav[n]
+            R_new[n], p_new[n] = new.rotation().matrix(), new.translation()
+        v_new, b_new = np.array(vs) + delta[:, 6:9], np.array(biases) + delta[:, 9:15]
+        kind_of, node_of = np.array(kinds), np.array(nodes, int)
+        for kind in sorted(set(kinds)):  # each keyframe once per kind: stored by kind at once
+            n_k = np.flatnonzero(kind_of == kind)
+            j_k = node_of[n_k]
+            A = self.arrays[kind]
+            A["R"][j_k], A["p"][j_k], A["v"][j_k], A["bias"][j_k] = R_new[n_k], p_new[n_k], v_new[n_k], b_new[n_k]
+            A["cov"][j_k], A["info"][j_k] = C_nav[n_k], I_nav[n_k]
             if joint:
                 S = self.shared[kind]
-                S["value"][j] = cs[n] + delta[n, STATE_DIM:]
-                S["info"][j] = I_all[n]
-                S["recorded"][j] = True
+                S["value"][j_k] = np.array([cs[n] for n in n_k.tolist()]) + delta[n_k, STATE_DIM:]
+                S["info"][j_k] = I_all[n_k]
+                S["recorded"][j_k] = True
 
     def estimate(self, kind: str) -> PassEstimate:
         A = self.arrays[kind]

@@ -235,7 +235,14 @@ class ModelBlock:
         return np.column_stack([np.linalg.norm(r[:, g], axis=1) for g in self.groups])
 
     def norms(self, values: gtsam.Values) -> FloatArray:
-        """(M, G) whitened group norms with the nominal sigma (no down-weighting, non-robust)."""
+        """(M, G) whitened group norms with the nominal sigma (no down-weighting, non-robust).
+
+        From the evaluation :meth:`error_keep` kept when it was at the very same ``values`` (an
+        optimizer's result, checked before the blocks' ``forget``): the same numbers, no model call.
+        """
+        kept = self.__dict__.get("_kept")
+        if kept is not None and kept[0] is values:
+            return self.group_norms(self.residual(kept[2].z) / self.sigma)
         r, *_ = self._whitened(values, nominal=True)
         return self.group_norms(r)
 
@@ -271,6 +278,33 @@ class ModelBlock:
     def forget(self) -> None:
         """Drop the evaluation kept by :meth:`error_keep`."""
         self.__dict__.pop("_kept", None)
+
+    def holds(self, values: gtsam.Values) -> bool:
+        """Whether the evaluation kept by :meth:`error_keep` is at ``values`` (this very object)."""
+        kept = self.__dict__.get("_kept")
+        return kept is not None and kept[0] is values
+
+    def hand_kept(self, sub: ModelBlock, rows: np.ndarray, values: gtsam.Values) -> bool:
+        """Give ``sub`` the evaluation kept at ``values``, cut to ``rows`` (indices into this block).
+
+        ``sub`` must hold exactly those rows with the same flags (``take(rows)`` with this block's
+        ``scale`` and ``active``; checked): its next :meth:`linearize` or :meth:`norms` at ``values``
+        then makes no model call. The models are evaluated row by row, so the cut is the evaluation
+        of ``sub`` itself. Returns whether there was an evaluation to give.
+        """
+        if not self.holds(values) or type(sub) is not type(self):
+            return False
+        same = (
+            np.array_equal(sub.x_keys, self.x_keys[rows])
+            and np.array_equal(sub.scale, self.scale[rows])
+            and np.array_equal(sub.active, self.active[rows])
+        )
+        if not same:
+            return False
+        _, r, lin, x, extra, w = self.__dict__["_kept"]
+        cut = [ExtraColumns(e.keys[rows], e.J[rows]) for e in extra]
+        sub.__dict__["_kept"] = (values, r[rows], Linearized(z=lin.z[rows], H=lin.H[rows]), x[rows], cut, w[rows])
+        return True
 
     def linearize(self, values: gtsam.Values) -> list[gtsam.GaussianFactor]:
         """One whitened, reweighted ``JacobianFactor`` per node (a ``HessianFactor`` on more than three keys)."""
