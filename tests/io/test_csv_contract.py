@@ -102,3 +102,40 @@ def test_atomic_output_has_normal_permissions(tmp_path: Path) -> None:
     os.chmod(p, 0o640)
     atomic_write_text(p, "b")
     assert p.stat().st_mode & 0o777 == 0o640 and p.read_text() == "b"
+
+
+def _write_stream(folder: Path, name: str, t: np.ndarray) -> None:
+    if name == "gnss":
+        df = pd.DataFrame({"t": t, "lat": 47.0, "lon": 8.0, "h": 500.0})
+    else:
+        df = pd.DataFrame({"t": t, "station": "laser1", "range": 100.0, "azimuth": 0.5, "elevation": 0.2})
+    df.to_csv(folder / f"{name}.csv", index=False)
+
+
+def test_imu_time_jump_is_an_error(tmp_path: Path) -> None:
+    # found by the CLI campaign (seed 61): a first row 1e6 s early went through (increasing time)
+    df = _write_imu(tmp_path / "f")
+    df.loc[0, "t"] = -1e6
+    df.to_csv(tmp_path / "f" / "imu.csv", index=False)
+    with pytest.raises(FlightFormatError, match=r"imu\.csv: row 3: time 0\.01 is 1e\+06 s after the previous row"):
+        read_flight_csv(tmp_path / "f")
+
+
+@pytest.mark.parametrize("name", ["gnss", "laser"])
+@pytest.mark.parametrize("where", ["first", "last"])
+def test_aiding_rows_outside_the_imu_span_are_dropped(tmp_path: Path, name: str, where: str) -> None:
+    _write_imu(tmp_path / "f", n=2000)  # 0 .. 19.99 s; the margin is 1 s
+    t = np.arange(1.0, 19.0, 1.0)
+    t[0 if where == "first" else -1] += -1e6 if where == "first" else 1e6
+    _write_stream(tmp_path / "f", name, t)
+    fl = read_flight_csv(tmp_path / "f")
+    kept = getattr(fl, name)["t"].to_numpy()
+    assert len(kept) == len(t) - 1 and kept.min() >= 0.0 and kept.max() < 20.0
+    (w,) = [w for w in fl.meta["warnings"] if "outside the IMU's time span" in w]
+    row = 2 if where == "first" else len(t) + 1
+    assert f"{name}.csv: 1 row(s)" in w and f"first: row {row}," in w
+    # just inside the margin is kept
+    t2 = np.arange(1.0, 19.0, 1.0)
+    t2[-1] = 20.9
+    _write_stream(tmp_path / "f", name, t2)
+    assert len(getattr(read_flight_csv(tmp_path / "f"), name)) == len(t2)

@@ -208,3 +208,48 @@ def test_i2nav_formats(tmp_path: Path) -> None:
     np.testing.assert_allclose(truth[["roll", "pitch", "yaw"]].iloc[0], [0.0, 0.0, 90.0], atol=1e-9)
     # facing east, right wing down 10 deg: yaw 0 and roll +10 deg (frames.py: roll > 0 = right wing down)
     np.testing.assert_allclose(truth[["roll", "pitch", "yaw"]].iloc[1], [10.0, 0.0, 0.0], atol=1e-9)
+
+
+def test_pos_rows_with_an_impossible_q_or_sigma_are_dropped(tmp_path: Path) -> None:
+    # found by the CLI campaign (seed 61): Q = -1e308 was read as a float fix, sdun = -1e308 became
+    # an infinite covariance; RTKLIB writes Q 0-6 and sigmas of metres
+    hdr = (
+        "%  GPST                  latitude(deg) longitude(deg)  height(m)   Q  ns   sdn(m)   sde(m)   sdu(m)  "
+        "sdne(m)  sdeu(m)  sdun(m) age(s)  ratio\n"
+    )
+    rows = [
+        "2370 400000.000 40.0 -105.0 1600.0 1 20 0.01 0.02 0.03 -0.005 0.0 0.004 0.0 9.9",
+        "2370 400001.000 40.0 -105.0 1600.0 -1e308 20 0.01 0.02 0.03 0.0 0.0 0.0 0.0 9.9",
+        "2370 400002.000 40.0 -105.0 1600.0 1 20 0.01 0.02 0.03 0.0 0.0 -1e308 0.0 9.9",
+        "2370 400003.000 40.0 -105.0 1600.0 7 20 0.01 0.02 0.03 0.0 0.0 0.0 0.0 9.9",
+        "2370 400004.000 40.0 -105.0 1600.0 2 20 0.01 -0.5 0.03 0.0 0.0 0.0 0.0 9.9",
+        "2370 400005.000 40.0 -105.0 1600.0 2 20 0.01 0.02 0.03 0.0 0.0 0.0 0.0 9.9",
+    ]
+    p = tmp_path / "w.pos"
+    p.write_text(hdr + "\n".join(rows) + "\n")
+    from fgnav.io.readers import read_raw
+
+    raw = read_raw(p)
+    g = raw.streams[0].data
+    assert g["q"].tolist() == [1.0, 2.0]
+    assert np.isfinite(g[["cov_ne", "cov_eu", "cov_un"]].to_numpy()).all()
+    assert raw.streams[0].data["stamp_ns"].diff().iloc[1] == 5_000_000_000  # rows 1 and 6 kept
+    (w,) = [w for w in raw.warnings if "quality flag" in w]
+    assert w.startswith("4 solution row(s)") and "first: data row 2" in w
+    p.write_text(hdr + "\n".join(rows[1:4]) + "\n")
+    with pytest.raises(LogFormatError, match=r"w\.pos: no row has a quality flag Q of 0-6"):
+        read_raw(p)
+
+
+def test_i2nav_gnss_sigma_that_is_not_a_number_is_warned(tmp_path: Path) -> None:
+    ip, gp, _ = _i2nav_files(tmp_path)
+    lines = gp.read_text().splitlines()
+    f = lines[4].split()
+    f[4] = "nan"  # std_n of the fifth fix
+    lines[4] = " ".join(f)
+    gp.write_text("\n".join(lines) + "\n")
+    fl = read_log(ip, extra=[gp])
+    assert len(fl.gnss) == 9
+    (w,) = [w for w in fl.meta["warnings"] if "not a number" in w]
+    assert "1 row(s)" in w and "first: row 5" in w
+    assert fl.gnss["std_n"].iloc[4] == 3.0 and fl.gnss["std_n"].iloc[3] == 0.02  # the rig default, 3 m north

@@ -220,6 +220,21 @@ def looks_like_radians(lat: np.ndarray, lon: np.ndarray, t: np.ndarray, gnss: pd
     return abs(math.log(max(as_rad, 1e-9) / moved)) < abs(math.log(max(as_deg, 1e-9) / moved))
 
 
+def span_margin(lo: float, hi: float) -> float:
+    """How far [s] an aiding stamp may lie outside the IMU's span ``lo .. hi`` and still count as inside it."""
+    return max(1.0, 0.05 * (hi - lo))
+
+
+def outside_imu_span(t: np.ndarray, imu_t: np.ndarray) -> np.ndarray:
+    """(M,) True for the stamps ``t`` further outside the IMU's span than :func:`span_margin`."""
+    if not len(imu_t):
+        return np.zeros(len(t), bool)
+    lo, hi = float(imu_t[0]), float(imu_t[-1])
+    m = span_margin(lo, hi)
+    out: np.ndarray = (t < lo - m) | (t > hi + m)
+    return out
+
+
 def time_base_problem(imu_t: np.ndarray, others: Mapping[str, np.ndarray]) -> str | None:
     """Why the streams cannot share one time base in seconds, or None.
 
@@ -240,7 +255,7 @@ def time_base_problem(imu_t: np.ndarray, others: Mapping[str, np.ndarray]) -> st
     if not len(imu_t):
         return None
     lo, hi = float(imu_t[0]), float(imu_t[-1])
-    margin = max(1.0, 0.05 * (hi - lo))
+    margin = span_margin(lo, hi)
     for name, t in others.items():
         if not len(t) or ((t >= lo - margin) & (t <= hi + margin)).any():
             continue

@@ -104,6 +104,13 @@ def _check_stream(name: str, df: pd.DataFrame, source: str) -> tuple[pd.DataFram
                 f"{source}: row {row + 2}: time {show(t[row])} is before the previous "
                 f"row's {show(t[row - 1])}; stamps must increase"
             )
+        if name == "imu" and dt.max() > checks.TIME_JUMP_S:
+            row = int(np.argmax(dt)) + 1
+            raise FlightFormatError(
+                f"{source}: row {row + 2}: time {show(t[row])} is {dt[row - 1]:.6g} s after the previous row's "
+                f"{show(t[row - 1])}; an IMU samples continuously, so a jump of more than {checks.TIME_JUMP_S:g} s "
+                "is a damaged stamp or a second clock"
+            )
         same = np.concatenate([[False], dt == 0])
         if same.any():
             cols = [c for c in df.columns if c != "station"]
@@ -374,6 +381,7 @@ def read_flight_csv(folder: str | Path) -> Flight:
     assert imu is not None
     imported = isinstance(meta.get("streams"), dict) and isinstance(meta["streams"].get("imu"), dict)
     warnings += _units_and_clocks(folder, frames, trust_imu_units=imported)
+    warnings += _within_imu_span(folder, frames)
     if warnings:
         old = meta.get("warnings")
         meta["warnings"] = [*(old if isinstance(old, list) else []), *warnings]
@@ -521,6 +529,41 @@ def _units_and_clocks(folder: Path, frames: Mapping[str, pd.DataFrame | None], *
                 f"{folder / 'gnss.csv'}: every lat/lon is within +-1.57, +-3.14; if they are radians, convert them to "
                 f"degrees (the contract's unit)"
             )
+    return warnings
+
+
+def _within_imu_span(folder: Path, frames: dict[str, pd.DataFrame | None]) -> list[str]:
+    """Drop the rows of every other stream that lie outside the IMU's span (warnings; ``frames`` updated).
+
+    Nothing can use a measurement without IMU data around it; a stamp far outside (a first GNSS
+    row 11 days early) is a damaged stamp or another clock, and kept it would make a time span
+    nothing else has. The margin is :func:`fgnav.io.checks.span_margin` (the overlap check's).
+    A GNSS, laser or radar stream with no row inside is the overlap check's error
+    (:func:`_units_and_clocks`); another stream with none inside is dropped with a warning.
+    """
+    imu = frames["imu"]
+    assert imu is not None
+    t_imu = imu["t"].to_numpy(float)
+    warnings: list[str] = []
+    for name, df in frames.items():
+        if name == "imu" or df is None or not len(df):
+            continue
+        out = checks.outside_imu_span(df["t"].to_numpy(float), t_imu)
+        if not out.any():
+            continue
+        if out.all():  # (the aiding streams' overlap is an error above; these are the optional ones)
+            warnings.append(
+                f"{folder / (name + '.csv')}: every row ({len(df)}) lies outside the IMU's time span "
+                f"({show(t_imu[0])} .. {show(t_imu[-1])} s): the stream is not used"
+            )
+            frames[name] = None
+            continue
+        i, row = _first(out, df)
+        warnings.append(
+            f"{folder / (name + '.csv')}: {int(out.sum())} row(s) outside the IMU's time span "
+            f"({show(t_imu[0])} .. {show(t_imu[-1])} s) dropped (first: row {row}, t = {show(df['t'].iloc[i])})"
+        )
+        frames[name] = df.loc[~out]
     return warnings
 
 

@@ -30,7 +30,7 @@ import numpy as np
 import pandas as pd
 
 from fgnav.errors import LogFormatError, TimeScaleError
-from fgnav.io.checks import check_line_lengths, read_csv
+from fgnav.io.checks import MAX_SIGMA, check_line_lengths, read_csv
 from fgnav.io.raw import AccelUnit, GyroUnit, ImportOptions, RawLog, RawStream, Role, TopicInfo
 from fgnav.timescales import GPS_EPOCH_UNIX_S, leap_seconds, utc_to_gpst_ns
 
@@ -103,9 +103,33 @@ def read_pos(path: Path, opts: ImportOptions) -> RawLog:
             f"{int(bad.sum())} solution row(s) with an unreadable time or a missing or non-numeric field dropped "
             f"(first: data row {int(np.flatnonzero(bad)[0]) + 1})"
         )
-        df, num = df.loc[~bad].reset_index(drop=True), num.loc[~bad].reset_index(drop=True)
+    keep = ~bad
+    # RTKLIB writes Q as 0-6 and sigmas of at most a few km; anything else is a damaged row (its
+    # sigmas would become infinite variances: sdun 1e308 squared)
+    odd = ~np.isin(num["Q"].to_numpy(float), np.arange(7)) if "Q" in num.columns else np.zeros(len(num), bool)
+    for c in ("sdn(m)", "sde(m)", "sdu(m)", "sdvn", "sdve", "sdvu"):
+        if c in num.columns:
+            x = num[c].to_numpy(float)
+            odd |= (x < 0) | (x > MAX_SIGMA)
+    for c in ("sdne(m)", "sdeu(m)", "sdun(m)", "sdvne", "sdveu", "sdvun"):
+        if c in num.columns:
+            odd |= np.abs(num[c].to_numpy(float)) > MAX_SIGMA
+    odd &= keep
+    if odd.any():
+        if odd.sum() == keep.sum():
+            raise LogFormatError(
+                f"{path}: no row has a quality flag Q of 0-6 and sigmas within 0-{MAX_SIGMA:g} m "
+                f"(first data row: {skip + 1})"
+            )
+        warnings.append(
+            f"{int(odd.sum())} solution row(s) with a quality flag Q outside 0-6 or a sigma outside 0-{MAX_SIGMA:g} m "
+            f"dropped (first: data row {int(np.flatnonzero(odd)[0]) + 1})"
+        )
+        keep &= ~odd
+    if not keep.all():
+        df, num = df.loc[keep].reset_index(drop=True), num.loc[keep].reset_index(drop=True)
     if not pd.api.types.is_numeric_dtype(df["t0"]):
-        ns = stamp.loc[~bad].to_numpy("datetime64[ns]").astype(np.int64)
+        ns = stamp.loc[keep].to_numpy("datetime64[ns]").astype(np.int64)
     else:
         gps_week = pd.to_numeric(df["t0"]).to_numpy(float).astype(np.int64)
         ns = (gps_week * 604800 + GPS_EPOCH_UNIX_S) * 1_000_000_000 + np.round(

@@ -336,10 +336,20 @@ def _i2nav_gnss(path: Path, data: np.ndarray) -> RawLog:
         }
     )
     notes = ["i2Nav GNSS: sow lat lon h std_n std_e std_d"]
+    sig = [4, 5, 6]
     if data.shape[1] == 13:
         df["vn"], df["ve"], df["vu"] = data[:, 7], data[:, 8], -data[:, 9]
         df["std_vn"], df["std_ve"], df["std_vu"] = data[:, 10], data[:, 11], data[:, 12]
         notes.append("velocity vn ve vd -> ENU")
+        sig += [10, 11, 12]
+    warnings = []
+    # the format has no "unknown" sigma: one that is not a number is a damaged field (the rig's is used)
+    unread = np.isnan(data[:, sig]).any(axis=1) & np.isfinite(data[:, :4]).all(axis=1)
+    if unread.any():
+        warnings.append(
+            f"{int(unread.sum())} row(s) with a sigma that is not a number (first: row "
+            f"{int(np.flatnonzero(unread)[0]) + 1}); the rig's sigma is used there"
+        )
     st = RawStream(Role.GNSS, path.name, "i2nav/gnss", df, notes=notes)
     return RawLog(
         path=str(path),
@@ -347,6 +357,7 @@ def _i2nav_gnss(path: Path, data: np.ndarray) -> RawLog:
         time_scale="gpst-sow",
         streams=[st],
         topics=[TopicInfo(path.name, "i2nav/gnss", stamp, Role.GNSS)],
+        warnings=warnings,
     )
 
 
