@@ -143,6 +143,44 @@ def test_cut_ulog_and_dataflash_need_allow_partial(tmp_path: Path) -> None:
         assert part.meta["partial"] and 0 < len(part.imu) < len(full.imu)
 
 
+@pytest.mark.parametrize("into", [1, 2, 3])
+def test_dataflash_cut_just_after_a_record_starts_needs_allow_partial(tmp_path: Path, into: int) -> None:
+    # a cut leaving only 0xA3 or 0xA3 0x95 of the next record used to be read as complete: the walk
+    # of the records stopped 3 bytes before the end and looked no further (campaign seed 61 #50)
+    from fgnav.errors import LogFormatError
+    from fgnav.io import ImportOptions, read_log
+
+    path = seeds.write_dataflash(seeds.seed_data(), tmp_path / "a.bin")
+    raw = path.read_bytes()
+    full = read_log(path)
+    starts = sorted(seeds.dataflash_record_ends(raw) - {len(raw)})
+    kinds = [raw[s + 2] for s in starts]
+    last_gps = max(s for s, k in zip(starts, kinds, strict=True) if k == 0x82)
+    imu10 = [s for s, k in zip(starts, kinds, strict=True) if k == 0x81][9]
+    # a FMT record, an IMU record, the last GPS record, the last record of the file
+    for start in (starts[1], imu10, last_gps, starts[-1]):
+        cut = tmp_path / f"cut{start}.bin"
+        cut.write_bytes(raw[: start + into])
+        assert (start + into) % 512, "a block-sized file would be a warning"
+        with pytest.raises(
+            LogFormatError, match=rf"cut{start}\.bin: the log ends inside a record at byte {start} .*--allow-partial"
+        ):
+            read_log(cut)
+        if start == starts[1]:
+            continue  # cut among the FMT records: nothing to keep
+        part = read_log(cut, ImportOptions(allow_partial=True))
+        assert f"inside a record at byte {start}" in part.meta["partial"]
+        assert 0 < len(part.imu) <= len(full.imu)
+
+
+def test_dataflash_campaign_seed_61_cases(world: dict[str, Any]) -> None:
+    # four cuts 1-2 bytes into an IMU record read as complete
+    cases = campaign.make_cases("dataflash", 300, seed=61)
+    for i in (50, 95, 103, 237):
+        outcome, detail, _ = campaign._run_one(cases[i], world["root"], world["cache"], world["refs"]["dataflash"])
+        assert outcome == "error" and "ends inside a record" in detail and "--allow-partial" in detail, detail
+
+
 def test_random_bytes_as_dataflash_is_one_line_and_quiet(tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
     import os
 

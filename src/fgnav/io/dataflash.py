@@ -66,7 +66,9 @@ def record_layout(raw: bytes) -> RecordLayout:
     """Walk the records of a DataFlash log by the lengths its ``FMT`` records declare.
 
     Bytes between records that are not a record header are counted as damage; trailing 0x00 or
-    0xFF padding is not. A last record longer than what is left of the file is reported as cut.
+    0xFF padding is not. A last record longer than what is left of the file is reported as cut,
+    and so are the 1 or 2 bytes of a record header (``0xA3``, ``0xA3 0x95``) that end the file: a
+    cut just after the start of a record (too short to hold the message type).
     """
     lengths = {0x80: 89}
     off, end = 0, len(raw)
@@ -85,13 +87,20 @@ def record_layout(raw: bytes) -> RecordLayout:
         nxt = raw.find(HEAD, off + 1)
         rest = raw[off:] if nxt < 0 else raw[off:nxt]
         if nxt < 0 and not rest.strip(b"\x00\xff"):
-            break  # padding at the end of a block-based log
+            return RecordLayout(bad, runs, first, None)  # padding at the end of a block-based log
         first = off if first is None else first
         bad += len(rest)
         runs += 1
         if nxt < 0:
-            break
+            return RecordLayout(bad, runs, first, None)
         off = nxt
+    tail = raw[off:end]  # fewer than 3 bytes: no record fits, not even its header
+    if tail and HEAD.startswith(tail):
+        return RecordLayout(bad, runs, first, off)
+    if tail.strip(b"\x00\xff"):
+        first = off if first is None else first
+        bad += len(tail)
+        runs += 1
     return RecordLayout(bad, runs, first, None)
 
 
