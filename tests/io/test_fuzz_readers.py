@@ -174,11 +174,59 @@ def test_dataflash_cut_just_after_a_record_starts_needs_allow_partial(tmp_path: 
 
 
 def test_dataflash_campaign_seed_61_cases(world: dict[str, Any]) -> None:
-    # four cuts 1-2 bytes into an IMU record read as complete
+    # four cuts 1-2 bytes into an IMU record read as complete, and a message with a pandas repr
     cases = campaign.make_cases("dataflash", 300, seed=61)
     for i in (50, 95, 103, 237):
         outcome, detail, _ = campaign._run_one(cases[i], world["root"], world["cache"], world["refs"]["dataflash"])
         assert outcome == "error" and "ends inside a record" in detail and "--allow-partial" in detail, detail
+    # a flipped column name of the GPA FMT record was "message IMU/GPS: field Index(['TimeUS'], dtype='str')"
+    outcome, detail, _ = campaign._run_one(cases[241], world["root"], world["cache"], world["refs"]["dataflash"])
+    assert (outcome, detail) == (
+        "error",
+        "<case>/log.bin: message GPA: field TimeUS missing (expected the ArduPilot layout)",
+    )
+
+
+def _damage_fmt(raw: bytes, name: str, column: str, *, rename: str | None = None, char: str | None = None) -> bytes:
+    """The DataFlash log with the FMT record of ``name`` changed: ``column`` renamed, or its type made ``char``."""
+    for off in range(0, len(raw), 89):
+        if raw[off + 2] != 0x80:
+            break
+        if raw[off + 5 : off + 9].rstrip(b"\0").decode() == name:
+            fmt = raw[off + 9 : off + 25].rstrip(b"\0").decode()
+            cols = raw[off + 25 : off + 89].rstrip(b"\0").decode().split(",")
+            k = cols.index(column)
+            if rename is not None:
+                cols[k] = rename
+            if char is not None:
+                fmt = fmt[:k] + char + fmt[k + 1 :]
+            body = fmt.encode().ljust(16, b"\0") + ",".join(cols).encode().ljust(64, b"\0")
+            return raw[: off + 9] + body + raw[off + 89 :]
+    raise AssertionError(f"no FMT record of {name}")
+
+
+@pytest.mark.parametrize(
+    "name, column, change, needle",
+    [
+        ("GPA", "TimeUS", {"rename": "TimeUX"}, "message GPA: field TimeUS missing"),
+        ("IMU", "AccY", {"rename": "AccQ"}, "message IMU: field AccY missing"),
+        ("GPS", "Lat", {"rename": "Lbt"}, "message GPS: field Lat missing"),
+        ("IMU", "GyrX", {"char": "n"}, "message IMU: field GyrX not numeric"),  # was a ValueError traceback
+        ("GPA", "HAcc", {"char": "n"}, "message GPA: field HAcc not numeric"),  # was a ValueError traceback
+    ],
+)
+def test_dataflash_damaged_fmt_names_the_message_and_field(
+    tmp_path: Path, name: str, column: str, change: dict[str, str], needle: str
+) -> None:
+    from fgnav.errors import LogFormatError
+    from fgnav.io import read_log
+
+    path = seeds.write_dataflash(seeds.seed_data(), tmp_path / "a.bin")
+    path.write_bytes(_damage_fmt(path.read_bytes(), name, column, **change))
+    with pytest.raises(LogFormatError) as exc:
+        read_log(path)
+    msg = str(exc.value)
+    assert msg == f"{path}: {needle} (expected the ArduPilot layout)", msg
 
 
 def test_random_bytes_as_dataflash_is_one_line_and_quiet(tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:

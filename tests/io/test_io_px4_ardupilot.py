@@ -137,3 +137,19 @@ def test_dataflash_bad_file(tmp_path: Path) -> None:
     junk.write_bytes(os.urandom(4096))
     with pytest.raises(LogFormatError, match=r"junk\.bin"):
         read_log(junk)
+
+
+def test_dataflash_damaged_att_fmt_is_dropped_with_a_warning(data: Path, tmp_path: Path) -> None:
+    # a renamed column of the ATT FMT record: ATT dropped with a warning naming it (was dropped silently)
+    raw = (data / "uob_mav_log_data_science/2023-07-06_10-12-18.bin").read_bytes()
+    off = raw.find(b"\xa3\x95\x80")  # the FMT records, until the one of ATT
+    while raw[off + 5 : off + 9] != b"ATT\x00":
+        off = raw.find(b"\xa3\x95\x80", off + 1)
+    cols = raw[off + 25 : off + 89]
+    assert b",Roll," in cols
+    path = tmp_path / "att.bin"
+    path.write_bytes(raw[: off + 25] + cols.replace(b",Roll,", b",Rolx,") + raw[off + 89 :])
+    full, f = read_log(data / "uob_mav_log_data_science/2023-07-06_10-12-18.bin"), read_log(path)
+    assert full.attitude is not None and f.attitude is None
+    assert any("message ATT: field Roll missing" in w and "records not used" in w for w in f.meta["warnings"])
+    assert len(f.imu) == len(full.imu) and len(f.gnss) == len(full.gnss)

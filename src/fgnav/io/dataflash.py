@@ -20,7 +20,7 @@
 from __future__ import annotations
 
 import logging
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -104,6 +104,42 @@ def record_layout(raw: bytes) -> RecordLayout:
     return RecordLayout(bad, runs, first, None)
 
 
+IMU_FIELDS = ("TimeUS", "AccX", "AccY", "AccZ", "GyrX", "GyrY", "GyrZ")
+GPS_FIELDS = ("TimeUS", "Lat", "Lng", "Alt", "Spd", "GCrs", "VZ", "Status", "NSats", "GWk", "GMS")
+GPA_FIELDS = ("TimeUS",)
+GPA_OPTIONAL = ("HAcc", "VAcc", "SAcc", "Und")
+EVENT_FIELDS = ("TimeUS",)
+EVENT_OPTIONAL = ("Img",)
+ATT_FIELDS = ("TimeUS", "Roll", "Pitch", "Yaw")
+MAG_FIELDS = ("TimeUS", "MagX", "MagY", "MagZ")
+MAG_OPTIONAL = ("Health",)
+
+
+def _numeric(df: pd.DataFrame, c: str) -> bool:
+    return pd.api.types.is_numeric_dtype(df[c]) and not pd.api.types.is_bool_dtype(df[c])
+
+
+def layout_problem(df: pd.DataFrame, need: Sequence[str], optional: Sequence[str] = ()) -> str | None:
+    """What makes the records of one message unusable, in plain field names, or None.
+
+    Args:
+        df: the message's records (``to_dict`` rows).
+        need: fields that must be there and numeric.
+        optional: fields that may be absent but must be numeric when present (also ``I``).
+
+    A damaged ``FMT`` record renames a column or gives it a character type (``n``, ``N``, ``Z``):
+    pymavlink then decodes strings where fgnav expects numbers.
+    """
+    missing = [c for c in need if c not in df.columns]
+    if missing:
+        return f"field{'s' if len(missing) > 1 else ''} {', '.join(missing)} missing"
+    present = [*need, *(c for c in (*optional, "I") if c in df.columns)]
+    bad = [c for c in dict.fromkeys(present) if not _numeric(df, c)]
+    if bad:
+        return f"field{'s' if len(bad) > 1 else ''} {', '.join(bad)} not numeric"
+    return None
+
+
 def read_dataflash(path: Path, opts: ImportOptions) -> RawLog:
     """Read an ArduPilot DataFlash log into a :class:`RawLog`.
 
@@ -184,7 +220,15 @@ def read_dataflash(path: Path, opts: ImportOptions) -> RawLog:
                 f"--allow-partial to keep the {n} records read"
             ) from err
         partial = "; ".join(filter(None, [partial, f"read stopped after {n} records ({type(err).__name__}: {err})"]))
-    imu = pd.DataFrame(rows[imu_name])
+
+    def check(name: str, need: Sequence[str], optional: Sequence[str] = ()) -> pd.DataFrame:
+        df = pd.DataFrame(rows[name])
+        damage = layout_problem(df, need, optional) if len(df) else None
+        if damage is not None:
+            raise LogFormatError(f"{path}: message {name}: {damage} (expected the ArduPilot layout)")
+        return df
+
+    imu = check(imu_name, IMU_FIELDS)
     imu_label = imu_name
     if "I" in imu.columns and imu_name == "IMU":
         imu = imu.loc[imu["I"] == opts.imu_instance]
@@ -192,62 +236,64 @@ def read_dataflash(path: Path, opts: ImportOptions) -> RawLog:
     streams: list[RawStream] = []
     topics: list[TopicInfo] = []
     extra: dict[str, Any] = {}
-    try:
-        if len(imu):
-            acc = imu[["AccX", "AccY", "AccZ"]].to_numpy(float) @ FLU_R_FRD.T
-            gyr = imu[["GyrX", "GyrY", "GyrZ"]].to_numpy(float) @ FLU_R_FRD.T
-            df = pd.DataFrame(
-                {
-                    "stamp_ns": imu["TimeUS"].to_numpy(np.int64) * 1000,
-                    "ax": acc[:, 0],
-                    "ay": acc[:, 1],
-                    "az": acc[:, 2],
-                    "wx": gyr[:, 0],
-                    "wy": gyr[:, 1],
-                    "wz": gyr[:, 2],
-                    "msg_index": np.arange(len(imu)),
-                }
+    if len(imu):
+        acc = imu[["AccX", "AccY", "AccZ"]].to_numpy(float) @ FLU_R_FRD.T
+        gyr = imu[["GyrX", "GyrY", "GyrZ"]].to_numpy(float) @ FLU_R_FRD.T
+        df = pd.DataFrame(
+            {
+                "stamp_ns": imu["TimeUS"].to_numpy(np.int64) * 1000,
+                "ax": acc[:, 0],
+                "ay": acc[:, 1],
+                "az": acc[:, 2],
+                "wx": gyr[:, 0],
+                "wy": gyr[:, 1],
+                "wz": gyr[:, 2],
+                "msg_index": np.arange(len(imu)),
+            }
+        )
+        streams.append(
+            RawStream(
+                Role.IMU,
+                imu_label,
+                f"ardupilot/{imu_name}",
+                df,
+                AccelUnit.MPS2,
+                GyroUnit.RADPS,
+                [f"{imu_name} instance {opts.imu_instance}: GyrX..Z, AccX..Z; body FRD -> FLU"],
             )
-            streams.append(
-                RawStream(
-                    Role.IMU,
-                    imu_label,
-                    f"ardupilot/{imu_name}",
-                    df,
-                    AccelUnit.MPS2,
-                    GyroUnit.RADPS,
-                    [f"{imu_name} instance {opts.imu_instance}: GyrX..Z, AccX..Z; body FRD -> FLU"],
-                )
-            )
-        gps = pd.DataFrame(rows[gps_name])
-        gps_label = gps_name
-        if "I" in gps.columns:
-            gps = gps.loc[gps["I"] == 0]
-            gps_label = f"{gps_name}[0]"
-        if len(gps):
-            streams.append(_gnss(gps, pd.DataFrame(rows["GPA"]), gps_label, extra))
-        ev_name = next((n for n in EVENT_MESSAGES if rows[n]), None)
-        if ev_name is not None:
-            ev = pd.DataFrame(rows[ev_name])
-            if "I" in ev.columns:
-                ev = ev.loc[ev["I"] == ev["I"].iloc[0]]
-            df_ev = pd.DataFrame({"stamp_ns": ev["TimeUS"].to_numpy(np.int64) * 1000})
-            if "Img" in ev.columns:
-                df_ev["seq"] = ev["Img"].to_numpy(np.int64)
-            streams.append(
-                RawStream(
-                    Role.EVENT, ev_name, f"ardupilot/{ev_name}", df_ev, notes=[f"{ev_name}: camera trigger times"]
-                )
-            )
-    except KeyError as err:
-        raise LogFormatError(
-            f"{path}: message {imu_name}/{gps_name}: field {err} missing (expected the ArduPilot layout)"
-        ) from err
+        )
+    gps = check(gps_name, GPS_FIELDS)
+    gps_label = gps_name
+    if "I" in gps.columns:
+        gps = gps.loc[gps["I"] == 0]
+        gps_label = f"{gps_name}[0]"
+    if len(gps):
+        streams.append(_gnss(gps, check("GPA", GPA_FIELDS, GPA_OPTIONAL), gps_label, extra))
+    ev_name = next((n for n in EVENT_MESSAGES if rows[n]), None)
+    if ev_name is not None:
+        ev = check(ev_name, EVENT_FIELDS, EVENT_OPTIONAL)
+        if "I" in ev.columns:
+            ev = ev.loc[ev["I"] == ev["I"].iloc[0]]
+        df_ev = pd.DataFrame({"stamp_ns": ev["TimeUS"].to_numpy(np.int64) * 1000})
+        if "Img" in ev.columns:
+            df_ev["seq"] = ev["Img"].to_numpy(np.int64)
+        streams.append(
+            RawStream(Role.EVENT, ev_name, f"ardupilot/{ev_name}", df_ev, notes=[f"{ev_name}: camera trigger times"])
+        )
     streams += alignment_streams(rows)
+    for name, need, optional in (("ATT", ATT_FIELDS, ()), ("MAG", MAG_FIELDS, MAG_OPTIONAL)):
+        damage = layout_problem(pd.DataFrame(rows[name]), need, optional) if rows[name] else None
+        if damage is not None:
+            warnings.append(
+                f"message {name}: {damage} (expected the ArduPilot layout); its {len(rows[name])} records not used"
+            )
     used = {s.source: s.role for s in streams}
     for name, c in sorted(counts.items()):
         if name in rows and rows[name]:
             recs = pd.DataFrame(rows[name])
+            if layout_problem(recs, ("TimeUS",)) is not None:  # a damaged FMT record (warned above)
+                topics.append(TopicInfo(name, f"ardupilot/{name}", np.zeros(0, np.int64), None, count=c))
+                continue
             # the instance key is the log's integer column ``I`` (None: a single instance)
             groups: Iterable[tuple[Any, pd.DataFrame]] = recs.groupby("I") if "I" in recs.columns else [(None, recs)]
             for inst, g in groups:
@@ -336,14 +382,14 @@ def alignment_streams(rows: dict[str, list[dict[str, Any]]]) -> list[RawStream]:
     """``ATT`` as the log's attitude and ``MAG`` (instance 0) as the magnetometer, where present."""
     out: list[RawStream] = []
     att = pd.DataFrame(rows.get("ATT", []))
-    if len(att) and all(c in att.columns for c in ("TimeUS", "Roll", "Pitch", "Yaw")):
+    if len(att) and layout_problem(att, ATT_FIELDS) is None:
         df = attitude_frame(att[["Roll", "Pitch", "Yaw"]].to_numpy(float))
         df.insert(0, "stamp_ns", att["TimeUS"].to_numpy(np.int64) * 1000)
         out.append(
             RawStream(Role.ATTITUDE, "ATT", "ardupilot/ATT", df, notes=["ATT Roll/Pitch/Yaw (FRD -> NED) -> enu_R_imu"])
         )
     mag = pd.DataFrame(rows.get("MAG", []))
-    if len(mag) and all(c in mag.columns for c in ("TimeUS", "MagX", "MagY", "MagZ")):
+    if len(mag) and layout_problem(mag, MAG_FIELDS, MAG_OPTIONAL) is None:
         if "I" in mag.columns:
             mag = mag.loc[mag["I"] == 0]
         if "Health" in mag.columns:
