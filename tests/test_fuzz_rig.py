@@ -133,6 +133,11 @@ def test_load_yaml_size_and_encoding() -> None:
         (lambda d: d["imu"].update(body_R_imu="abc", mounting_rpy_deg=None), "expected a 3x3 rotation matrix"),
         (lambda d: d["origin"].update(lon_deg=500.0), "outside the plausible range"),
         (lambda d: d.update({1: 2}), "unknown key(s) ['1']"),
+        # the calibration sigmas had no limit (campaign seed 16: 1e300 accepted, 3 cases)
+        (lambda d: d["imu"]["gyroscope"].update(scale_sigma=[2e-4, 1e300, 2e-4]), "gyroscope.scale_sigma: 1e"),
+        (lambda d: d["imu"]["accelerometer"].update(misalignment_sigma=[0.6, 0, 0]), "misalignment_sigma: 0.6 is"),
+        (lambda d: d["stations"][0]["range"].update(bias_sigma_m=1e300), "range.bias_sigma_m: 1e"),
+        (lambda d: d["stations"][0]["azimuth"].update(bias_sigma_deg=400.0), "azimuth.bias_sigma_deg: 400.0 is"),
     ],
 )
 def test_rig_values_that_used_to_pass_or_crash(tmp_path: Path, change: Any, needle: str) -> None:

@@ -65,6 +65,17 @@ LIMITS: dict[str, tuple[float, float]] = {
     "bias_deg": (-360.0, 360.0),
     "sigma_m": (0.0, 1.0e4),
     "sigma_deg": (0.0, 90.0),
+    # calibration sigmas (issue 11) and the initial attitude
+    "misalignment_sigma": (0.0, 0.5),
+    "scale_sigma": (0.0, 1.0),
+    "bias_sigma_m_s2": (0.0, 100.0),
+    "bias_sigma_deg_s": (0.0, 1000.0),
+    "bias_sigma_m": (0.0, 1.0e4),
+    "bias_sigma_deg": (0.0, 360.0),
+    "rpy_deg": (-360.0, 360.0),
+    "heading_deg": (-360.0, 360.0),
+    "heading_sigma_deg": (0.0, 360.0),
+    "sigma_m_s": (0.0, 1000.0),
 }
 """Plausible range of each numeric key (file units); a value outside is an error (docs/rig.md)."""
 
