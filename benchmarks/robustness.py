@@ -41,8 +41,12 @@ from fgnav.testing import campaign  # noqa: E402
 # ---- parts 1 and 2: readers --------------------------------------------------------------
 
 
-def reader_cases(names: Sequence[str], text_cases: int, binary_cases: int) -> list[campaign.Case]:
-    return [c for n in names for c in campaign.make_cases(n, text_cases if campaign.READERS[n].text else binary_cases)]
+def reader_cases(names: Sequence[str], text_cases: int, binary_cases: int, seed: int = 16) -> list[campaign.Case]:
+    return [
+        c
+        for n in names
+        for c in campaign.make_cases(n, text_cases if campaign.READERS[n].text else binary_cases, seed=seed)
+    ]
 
 
 def report_readers(results: list[campaign.Result], title: str, details: bool) -> str:
@@ -451,6 +455,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="exec: a new python -m fgnav per case; fork: the same CLI entry point in a child forked from a parent "
         "that imported it (campaign.run_cli_cases), about 0.15 s a case instead of 1 s",
     )
+    ap.add_argument(
+        "--case-seed",
+        type=int,
+        default=None,
+        help="seed of the readers' cases (default: 16 in-process, 61 through the CLI, two different samples)",
+    )
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--only", nargs="*", default=None, help="readers to run (names of the table)")
     ap.add_argument("--scenarios", nargs="*", default=None, help="fault scenarios to run (name prefixes)")
@@ -479,7 +489,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     t_all = time.perf_counter()
     if "readers" not in args.skip:
         t0 = time.perf_counter()
-        res = campaign.run_cases(reader_cases(names, args.text_cases, args.binary_cases), workers=args.workers)
+        seed = 16 if args.case_seed is None else args.case_seed
+        res = campaign.run_cases(reader_cases(names, args.text_cases, args.binary_cases, seed), workers=args.workers)
         parts.append(report_readers(res, f"Readers, in-process ({time.perf_counter() - t0:.0f} s)", args.details))
         print(parts[-1], flush=True)
     n_text = args.cli_cases if args.cli_text_cases is None else args.cli_text_cases
@@ -487,7 +498,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     if "cli" not in args.skip and max(n_text, n_binary) > 0:
         t0 = time.perf_counter()
         cases = [
-            c for n in names for c in campaign.make_cases(n, n_text if campaign.READERS[n].text else n_binary, seed=61)
+            c
+            for n in names
+            for c in campaign.make_cases(
+                n,
+                n_text if campaign.READERS[n].text else n_binary,
+                seed=61 if args.case_seed is None else args.case_seed,
+            )
         ]
         res = campaign.run_cli_cases(cases, workers=args.workers, launch=args.cli_launch)
         how = "python -m fgnav" if args.cli_launch == "exec" else "the CLI entry point, forked"

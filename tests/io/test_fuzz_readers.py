@@ -187,6 +187,18 @@ def test_dataflash_campaign_seed_61_cases(world: dict[str, Any]) -> None:
     )
 
 
+def test_ros2_metadata_with_swapped_lines_is_a_damaged_index(world: dict[str, Any]) -> None:
+    # campaign seed 97: two lines of metadata.yaml swapped made the GNSS topic's type
+    # "sensor_msgs/msg/NavSatFix RIHS01_..." (its fixes silently not read) or a count the string
+    # "6 RIHS01_..." (a TypeError in the reader)
+    cases = campaign.make_cases("ros2 sqlite3", 300, seed=97)
+    ref = world["refs"]["ros2 sqlite3"]
+    out = [campaign._run_one(cases[i], world["root"], world["cache"], ref) for i in (20, 287)]
+    assert out[0][0] == "error" and "metadata.yaml: topic /fix: 'sensor_msgs/msg/NavSatFix RIHS01_" in out[0][1]
+    assert out[0][1].endswith("is not a ROS message type name (damaged index)")
+    assert out[1][0] == "error" and "metadata.yaml: topic /fix: message count '6 RIHS01_" in out[1][1]
+
+
 def _damage_fmt(raw: bytes, name: str, column: str, *, rename: str | None = None, char: str | None = None) -> bytes:
     """The DataFlash log with the FMT record of ``name`` changed: ``column`` renamed, or its type made ``char``."""
     for off in range(0, len(raw), 89):

@@ -12,6 +12,7 @@ to the ROS 2 Humble typestore.
 from __future__ import annotations
 
 import logging
+import re
 import sqlite3
 import struct
 from pathlib import Path
@@ -42,6 +43,31 @@ def _fields(reader: Any, msgtype: str) -> tuple[str, ...]:
         return tuple(name for name, _ in reader.typestore.fielddefs[msgtype][1])
     except (KeyError, AttributeError, IndexError, TypeError):
         return ()
+
+
+_MSGTYPE = re.compile(r"[A-Za-z][A-Za-z0-9_]*(?:/[A-Za-z][A-Za-z0-9_]*)+")
+"""A ROS message type name (``sensor_msgs/msg/NavSatFix``, ``nav2_msgs/action/X_FeedbackMessage``, ROS 1
+``sensor_msgs/NavSatFix``): no spaces, no empty parts."""
+
+
+def _check_connections(path: Path, conns: Any, is2: bool) -> None:
+    """Every connection names a message type and counts its messages, or the bag's index is damaged.
+
+    A ROS 2 bag's ``metadata.yaml`` is trusted by rosbags as it parses: two of its lines swapped
+    can make a topic's type ``sensor_msgs/msg/NavSatFix RIHS01_...`` (its messages then silently
+    not read) or its count a string (a TypeError further on).
+    """
+    where = path / "metadata.yaml" if is2 and path.is_dir() else path
+    for c in conns:
+        n = c.msgcount
+        if isinstance(n, bool) or not isinstance(n, int) or n < 0:
+            raise LogFormatError(
+                f"{where}: topic {c.topic}: message count {str(n)[:40]!r} is not a count (damaged index)"
+            )
+        if not isinstance(c.msgtype, str) or not _MSGTYPE.fullmatch(c.msgtype):
+            raise LogFormatError(
+                f"{where}: topic {c.topic}: {str(c.msgtype)[:60]!r} is not a ROS message type name (damaged index)"
+            )
 
 
 def read_rosbag(path: Path, opts: ImportOptions) -> RawLog:
@@ -118,6 +144,7 @@ def read_rosbag(path: Path, opts: ImportOptions) -> RawLog:
     try:
         fmt = "ros2-bag" if reader.is2 else "ros1-bag"
         conns = reader.connections
+        _check_connections(path, conns, reader.is2)
         cands: dict[str, Candidate] = {}
         for c in conns:
             prev = cands.get(c.topic)
