@@ -225,13 +225,13 @@ def span_margin(lo: float, hi: float) -> float:
     return max(1.0, 0.05 * (hi - lo))
 
 
-def outside_imu_span(t: np.ndarray, imu_t: np.ndarray) -> np.ndarray:
-    """(M,) True for the stamps ``t`` further outside the IMU's span than :func:`span_margin`."""
+def inside_imu_span(t: np.ndarray, imu_t: np.ndarray) -> np.ndarray:
+    """(M,) True for the stamps ``t`` within the IMU's span ``imu_t[0] .. imu_t[-1]`` widened by :func:`span_margin`."""
     if not len(imu_t):
-        return np.zeros(len(t), bool)
+        return np.ones(len(t), bool)
     lo, hi = float(imu_t[0]), float(imu_t[-1])
     m = span_margin(lo, hi)
-    out: np.ndarray = (t < lo - m) | (t > hi + m)
+    out: np.ndarray = (t >= lo - m) & (t <= hi + m)
     return out
 
 
@@ -255,13 +255,12 @@ def time_base_problem(imu_t: np.ndarray, others: Mapping[str, np.ndarray]) -> st
     if not len(imu_t):
         return None
     lo, hi = float(imu_t[0]), float(imu_t[-1])
-    margin = span_margin(lo, hi)
     for name, t in others.items():
-        if not len(t) or ((t >= lo - margin) & (t <= hi + margin)).any():
+        if not len(t) or inside_imu_span(t, imu_t).any():
             continue
-        if ((t / 1000.0 >= lo - margin) & (t / 1000.0 <= hi + margin)).any():
+        if inside_imu_span(t / 1000.0, imu_t).any():
             hint = f"is the {name} time in ms (divide by 1000)?"
-        elif ((t * 1000.0 >= lo - margin) & (t * 1000.0 <= hi + margin)).any():
+        elif inside_imu_span(t * 1000.0, imu_t).any():
             hint = "is the IMU time in ms (divide it by 1000)?"
         else:
             hint = "do the streams share one clock (rig time offsets, or logs from different sources)?"

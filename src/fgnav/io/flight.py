@@ -548,7 +548,7 @@ def _within_imu_span(folder: Path, frames: dict[str, pd.DataFrame | None]) -> li
     for name, df in frames.items():
         if name == "imu" or df is None or not len(df):
             continue
-        out = checks.outside_imu_span(df["t"].to_numpy(float), t_imu)
+        out = ~checks.inside_imu_span(df["t"].to_numpy(float), t_imu)
         if not out.any():
             continue
         if out.all():  # (the aiding streams' overlap is an error above; these are the optional ones)
