@@ -210,9 +210,9 @@ def test_i2nav_formats(tmp_path: Path) -> None:
     np.testing.assert_allclose(truth[["roll", "pitch", "yaw"]].iloc[1], [10.0, 0.0, 0.0], atol=1e-9)
 
 
-def test_pos_rows_with_an_impossible_q_or_sigma_are_dropped(tmp_path: Path) -> None:
+def test_pos_rows_with_an_impossible_q_or_cross_term_are_dropped(tmp_path: Path) -> None:
     # found by the CLI campaign (seed 61): Q = -1e308 was read as a float fix, sdun = -1e308 became
-    # an infinite covariance; RTKLIB writes Q 0-6 and sigmas of metres
+    # an infinite covariance; RTKLIB writes Q 0-6 and cross terms of metres
     hdr = (
         "%  GPST                  latitude(deg) longitude(deg)  height(m)   Q  ns   sdn(m)   sde(m)   sdu(m)  "
         "sdne(m)  sdeu(m)  sdun(m) age(s)  ratio\n"
@@ -231,11 +231,13 @@ def test_pos_rows_with_an_impossible_q_or_sigma_are_dropped(tmp_path: Path) -> N
 
     raw = read_raw(p)
     g = raw.streams[0].data
-    assert g["q"].tolist() == [1.0, 2.0]
+    assert g["q"].tolist() == [1.0, 2.0, 2.0]  # rows 1, 5 and 6
     assert np.isfinite(g[["cov_ne", "cov_eu", "cov_un"]].to_numpy()).all()
-    assert raw.streams[0].data["stamp_ns"].diff().iloc[1] == 5_000_000_000  # rows 1 and 6 kept
     (w,) = [w for w in raw.warnings if "quality flag" in w]
-    assert w.startswith("4 solution row(s)") and "first: data row 2" in w
+    assert w.startswith("3 solution row(s)") and "first: data row 2" in w
+    # a negative diagonal sigma is no damaged row: the reader keeps it for normalize, which replaces
+    # it by the rig's as for every reader (test_io_normalize.py::test_gnss_sigmas_and_no_fix)
+    assert g["std_e"].tolist() == [0.02, -0.5, 0.02]
     p.write_text(hdr + "\n".join(rows[1:4]) + "\n")
     with pytest.raises(LogFormatError, match=r"w\.pos: no row has a quality flag Q of 0-6"):
         read_raw(p)

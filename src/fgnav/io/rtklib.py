@@ -104,13 +104,10 @@ def read_pos(path: Path, opts: ImportOptions) -> RawLog:
             f"(first: data row {int(np.flatnonzero(bad)[0]) + 1})"
         )
     keep = ~bad
-    # RTKLIB writes Q as 0-6 and sigmas of at most a few km; anything else is a damaged row (its
-    # sigmas would become infinite variances: sdun 1e308 squared)
+    # RTKLIB writes Q as 0-6 and cross terms of metres; anything else is a damaged row (sdun 1e308
+    # squared is an infinite covariance). The diagonal sigmas are normalize's, as for every reader
+    # (an absurd one is replaced by the rig's, warned)
     odd = ~np.isin(num["Q"].to_numpy(float), np.arange(7)) if "Q" in num.columns else np.zeros(len(num), bool)
-    for c in ("sdn(m)", "sde(m)", "sdu(m)", "sdvn", "sdve", "sdvu"):
-        if c in num.columns:
-            x = num[c].to_numpy(float)
-            odd |= (x < 0) | (x > MAX_SIGMA)
     for c in ("sdne(m)", "sdeu(m)", "sdun(m)", "sdvne", "sdveu", "sdvun"):
         if c in num.columns:
             odd |= np.abs(num[c].to_numpy(float)) > MAX_SIGMA
@@ -118,12 +115,12 @@ def read_pos(path: Path, opts: ImportOptions) -> RawLog:
     if odd.any():
         if odd.sum() == keep.sum():
             raise LogFormatError(
-                f"{path}: no row has a quality flag Q of 0-6 and sigmas within 0-{MAX_SIGMA:g} m "
+                f"{path}: no row has a quality flag Q of 0-6 and cross terms within +-{MAX_SIGMA:g} m "
                 f"(first data row: {skip + 1})"
             )
         warnings.append(
-            f"{int(odd.sum())} solution row(s) with a quality flag Q outside 0-6 or a sigma outside 0-{MAX_SIGMA:g} m "
-            f"dropped (first: data row {int(np.flatnonzero(odd)[0]) + 1})"
+            f"{int(odd.sum())} solution row(s) with a quality flag Q outside 0-6 or a cross term beyond "
+            f"+-{MAX_SIGMA:g} m dropped (first: data row {int(np.flatnonzero(odd)[0]) + 1})"
         )
         keep &= ~odd
     if not keep.all():
