@@ -196,9 +196,7 @@ def _loss(sec: _Section, default: RobustLoss) -> RobustLoss:
 
 
 def _sigma3(sec: _Section, key: str, unit: float = 1.0) -> tuple[float, float, float]:
-    v = _vec3(sec.get(key, [0, 0, 0]), where=f"{sec.where}.{key}")
-    if min(v) < 0:
-        raise RigError(f"{sec.where}.{key}: calibration sigmas must be >= 0 (0: not stated), found {list(v)}")
+    v = _vec3(sec.get(key, [0, 0, 0]), where=f"{sec.where}.{key}")  # >= 0: LIMITS
     return (v[0] * unit, v[1] * unit, v[2] * unit)
 
 
