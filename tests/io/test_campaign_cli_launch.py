@@ -37,8 +37,7 @@ def test_forked_cli_cases_match_python_m_fgnav() -> None:
     assert "error" in outcomes and outcomes & {"accepted", "warned"}, outcomes
     for a, b in zip(by_exec, by_fork, strict=True):
         assert (a.outcome, _norm(a.detail), a.noisy) == (b.outcome, _norm(b.detail), b.noisy), a.case
-    # the point of forking: no interpreter start per case
-    assert sum(r.seconds for r in by_fork) < 0.5 * sum(r.seconds for r in by_exec)
+    # (its speed, 0.14 against 1 s a case, is benchmarks/robustness.py's to show, not a timed test's)
 
 
 def test_forked_cli_case_over_the_limit_is_a_hang() -> None:
