@@ -1,7 +1,7 @@
 """Is the GNSS-only sigma honest, or was the draw unlucky? The solver's error against the fixes' own error.
 
 Usage: PYTHONPATH=src python benchmarks/gnss_only_height.py [--seeds 48] [--seed 1]
-       [--duration 300] [--no-velocities] [--no-noise-estimation]
+       [--duration 300] [--no-velocities] [--no-noise-estimation] [--fixes-only]
 
 The paper flight without stations (``PaperScenario(laser=False, radar=False)``): 1 Hz GNSS whose
 stated sigma is half a 30 s Gauss-Markov error (the rig models it) and half white, with GNSS
@@ -16,6 +16,9 @@ the solver. Printed per seed and pooled (batch, after the first 60 s, per axis E
 - ``fix-mean RMS`` against its model value, ``sqrt(1' S 1) / n`` with ``S`` the rig's
   white-plus-Gauss-Markov covariance at the flight's GNSS epochs: a ratio above 1 says the seeds
   drew larger receiver errors than the rig states, which then shows in the solver's ratio too.
+
+``--fixes-only`` prints the last figure alone, without solving (the simulator's draws over many
+seeds in seconds).
 """
 
 from __future__ import annotations
@@ -54,6 +57,7 @@ def main() -> None:
     ap.add_argument("--skip-s", type=float, default=60.0, help="epochs before this are not scored")
     ap.add_argument("--no-velocities", action="store_true", help="drop the GNSS velocity columns")
     ap.add_argument("--no-noise-estimation", action="store_true")
+    ap.add_argument("--fixes-only", action="store_true", help="only the fixes' flight-mean errors (no solve)")
     args = ap.parse_args()
     logging.disable(logging.WARNING)
     z_rms, e_sol, e_fix, sig, model = [], [], [], [], []
@@ -63,16 +67,7 @@ def main() -> None:
         flight = sim.flight
         if args.no_velocities:
             flight = dataclasses.replace(flight, gnss=flight.gnss.drop(columns=["ve", "vn", "vu"]))
-        opts = BatchOptions(noise_estimation=not args.no_noise_estimation, auto_time_offset=False)
-        tr = solve(flight, sim.rig, method="batch", options=opts).trajectory
-        assert tr.sigma_p is not None
         truth = sim.truth
-        m = tr.t_s >= args.skip_s
-        ref = np.column_stack([np.interp(tr.t_s[m], truth.t_s, truth.enu_p[:, k]) for k in range(3)])
-        e = tr.enu_p[m] - ref
-        z_rms.append(np.sqrt(np.mean((e / tr.sigma_p[m]) ** 2, axis=0)))
-        e_sol.append(e.mean(axis=0))
-        sig.append(tr.sigma_p[m].mean(axis=0))
         g = sim.flight.gnss
         tg = g["t"].to_numpy(float)
         zg = np.column_stack(geodetic2enu(g["lat"].to_numpy(), g["lon"].to_numpy(), g["h"].to_numpy(), *sc.origin))
@@ -85,21 +80,38 @@ def main() -> None:
                 tg, np.array(gc.sigma_pos, float), np.array(gc.sigma_pos_correlated, float), gc.correlation_time_s
             )
         )
+        if args.fixes_only:
+            continue
+        opts = BatchOptions(noise_estimation=not args.no_noise_estimation, auto_time_offset=False)
+        tr = solve(flight, sim.rig, method="batch", options=opts).trajectory
+        assert tr.sigma_p is not None
+        m = tr.t_s >= args.skip_s
+        ref = np.column_stack([np.interp(tr.t_s[m], truth.t_s, truth.enu_p[:, k]) for k in range(3)])
+        e = tr.enu_p[m] - ref
+        z_rms.append(np.sqrt(np.mean((e / tr.sigma_p[m]) ** 2, axis=0)))
+        e_sol.append(e.mean(axis=0))
+        sig.append(tr.sigma_p[m].mean(axis=0))
         print(
             f"seed {s}: error/sigma RMS {np.round(z_rms[-1], 2)}, mean error {np.round(e_sol[-1], 2)} m, "
             f"fixes' mean error {np.round(e_fix[-1], 2)} m, sigma {np.round(sig[-1], 2)} m",
             flush=True,
         )
-    z, es, ef, sg, md = (np.array(x) for x in (z_rms, e_sol, e_fix, sig, model))
+    ef, md = np.array(e_fix), np.array(model)
     fm_rms = np.sqrt(np.mean(ef**2, axis=0))
     md_rms = np.sqrt(np.mean(md**2, axis=0))
-    print(f"seeds {args.seed}-{args.seed + args.seeds - 1}, batch, after {args.skip_s:g} s, E/N/U:")
-    print(f"  error/sigma RMS (pooled): {'/'.join(f'{x:.2f}' for x in np.sqrt(np.mean(z**2, axis=0)))}")
-    print(f"  flight-mean error / sigma RMS: {'/'.join(f'{x:.2f}' for x in np.sqrt(np.mean((es / sg) ** 2, axis=0)))}")
+    print(f"seeds {args.seed}-{args.seed + args.seeds - 1}, E/N/U:")
     print(
         f"  fixes' flight-mean error RMS {'/'.join(f'{x:.3f}' for x in fm_rms)} m against the rig's model "
         f"{'/'.join(f'{x:.3f}' for x in md_rms)} m (ratio {'/'.join(f'{x:.2f}' for x in fm_rms / md_rms)})"
     )
+    if args.fixes_only:
+        return
+    z, es, sg = np.array(z_rms), np.array(e_sol), np.array(sig)
+    print(
+        f"  batch, after {args.skip_s:g} s: error/sigma RMS (pooled) "
+        f"{'/'.join(f'{x:.2f}' for x in np.sqrt(np.mean(z**2, axis=0)))}"
+    )
+    print(f"  flight-mean error / sigma RMS: {'/'.join(f'{x:.2f}' for x in np.sqrt(np.mean((es / sg) ** 2, axis=0)))}")
     corr = [float(np.corrcoef(ef[:, k], es[:, k])[0, 1]) for k in range(3)]
     print(
         f"  solution vs fixes' flight-mean error: correlation {'/'.join(f'{x:.2f}' for x in corr)}, "

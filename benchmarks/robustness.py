@@ -13,7 +13,7 @@ duplicated and backward stamps, missing and extra columns, wrong units and encod
 wrong shapes ...), each case in a forked worker with a 20 s limit. Part 2: cases of another seed
 through the CLI (import / rig check): ``python -m fgnav`` per case (``--cli-launch exec``, a
 sample: about 1 s of interpreter start each), or the same entry point in a child forked from
-this process (``fork``, about 0.15 s a case: the issue's 1000 per text reader and 300 per binary
+this process (``fork``, about 0.14 s a case: the issue's 1000 per text reader and 300 per binary
 format, ``--cli-text-cases 1000 --cli-binary-cases 300``). Part 3: fault scenarios of the
 simulated paper flight (``fgnav.sim.faults``), each solved with the default method (combined)
 and batch: completion, QC-flagged epochs, share of epochs inside 2 sigma in the fault window and
@@ -453,7 +453,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         choices=("exec", "fork"),
         default="exec",
         help="exec: a new python -m fgnav per case; fork: the same CLI entry point in a child forked from a parent "
-        "that imported it (campaign.run_cli_cases), about 0.15 s a case instead of 1 s",
+        "that imported it (campaign.run_cli_cases), about 0.14 s a case instead of 1 s",
     )
     ap.add_argument(
         "--case-seed",
@@ -497,15 +497,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     n_binary = args.cli_cases if args.cli_binary_cases is None else args.cli_binary_cases
     if "cli" not in args.skip and max(n_text, n_binary) > 0:
         t0 = time.perf_counter()
-        cases = [
-            c
-            for n in names
-            for c in campaign.make_cases(
-                n,
-                n_text if campaign.READERS[n].text else n_binary,
-                seed=61 if args.case_seed is None else args.case_seed,
-            )
-        ]
+        cases = reader_cases(names, n_text, n_binary, 61 if args.case_seed is None else args.case_seed)
         res = campaign.run_cli_cases(cases, workers=args.workers, launch=args.cli_launch)
         how = "python -m fgnav" if args.cli_launch == "exec" else "the CLI entry point, forked"
         parts.append(
